@@ -17,7 +17,8 @@ Protocol (the numbers printed are only what this script measured in this run):
     calibrated to the paper's Fig. 6 and is far noisier), all 8 channels against the clean VA angles. TRAIN
     S1_1_1, S1_1_2 with noise seed 0; TEST S1_1_3, S1_1_4 with noise seed 100
     (``groundtruth.DHP19_SPLITS``).
-  - ``keraal``: the one KERAAL pair, real Kinect v2 against Vicon (``groundtruth.evaluate_pair``'s alignment).
+  - ``keraal``: the one KERAAL pair, real Kinect v2 against Vicon (``groundtruth.keraal_truth``: functional
+    joint centres from the targets' poses, aligned on hand height, only the frames where an angle is defined).
     Split in time: TRAIN = the first half of the frames, TEST = the second half. Causal filters run over the
     whole recording (the first half is their warm-up), only the second half is scored.
   - ``msr``: real Kinect v1 (MSR Action3D, 15 frames/s, ``confidence="tracked"``) against a zero-phase
@@ -65,11 +66,8 @@ from numpy.typing import NDArray
 from telearm.angles import AngleSequence
 from telearm.evaluation.groundtruth import (
     DHP19_SPLITS,
-    align,
     dhp19_skeleton,
-    hand_height,
-    resample_index,
-    vicon_arm_skeleton,
+    keraal_truth,
     zero_phase_reference,
 )
 from telearm.evaluation.metrics import jitter_residual, lag_xcorr, rmse, strict_accuracy
@@ -78,7 +76,7 @@ from telearm.evaluation.runner import SPLITS
 from telearm.evaluation.scenarios import make_scenario
 from telearm.filters import make_filter
 from telearm.filters.holt import HoltJointSmoother
-from telearm.skeleton import SkeletonSequence, to_canonical, usable
+from telearm.skeleton import SkeletonSequence, usable
 from telearm.vectorize import VECTORIZERS, make_vectorizer
 
 FloatArray = NDArray[np.float64]
@@ -210,16 +208,14 @@ def dhp19_cases(files: tuple[str, ...], seed: int) -> list[Case]:
 
 
 def keraal_cases() -> tuple[list[Case], list[Case], dict[str, Any]]:
-    """First half / second half of the one KERAAL pair; the same alignment as groundtruth.evaluate_pair."""
-    from telearm.formats import read_keraal_vicon, read_skeletons
+    """First half / second half of the one KERAAL pair; the truth of groundtruth.evaluate_pair (functional
+    joint centres, aligned, defined angles only)."""
+    from telearm.formats import read_skeletons
 
     d = DATA / "paired" / "keraal"
     sensor = read_skeletons(d / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt")
-    vicon = vicon_arm_skeleton(read_keraal_vicon(d / "G3-Vicon-CTK-P1T1-Unknown-C-0.txt"))
-    al = align(hand_height(to_canonical(sensor)), hand_height(vicon))
+    truth, info = keraal_truth(sensor, d / "G3-Vicon-CTK-P1T1-Unknown-C-0.txt")
     raw = input_va().sequence(sensor)
-    shift = al["lag_frames"] if np.isfinite(al["lag_frames"]) else 0.0
-    truth = resample_index(make_vectorizer("paper").sequence(vicon).values, len(sensor), shift=shift)
     n = len(raw)
     idx = tuple(range(truth.shape[1]))
     first = np.arange(n) < n // 2
@@ -227,7 +223,7 @@ def keraal_cases() -> tuple[list[Case], list[Case], dict[str, Any]]:
     test = [Case("keraal second half", raw, truth, idx, ~first, 30.0, sensor)]
     err = raw.values - truth
     bias = {c: float(np.nanmean(err[~first, k])) for k, c in enumerate(raw.channels)}
-    return train, test, {"alignment": al, "frames": n, "test_bias_deg": bias}
+    return train, test, {"frames": n, "test_bias_deg": bias, **info}
 
 
 def msr_cases(names: tuple[str, ...]) -> list[Case]:
@@ -579,6 +575,10 @@ def main(argv: list[str] | None = None) -> int:
     print("KERAAL test half: mean raw VA error vs Vicon per channel (deg; a filter cannot remove it):")
     print("  " + ", ".join(f"{c} {b:+.1f}" for c, b in KERAAL_INFO["test_bias_deg"].items()))
     print(f"  alignment: {KERAAL_INFO['alignment']}")
+    print("  joint centre residuals (mm): " + ", ".join(
+        f"{j} {v:.1f}" for j, v in KERAAL_INFO["joint_centre_residual_mm"].items()))
+    print("  frames scored (angle defined): " + ", ".join(
+        f"{c} {v:.0%}" for c, v in KERAAL_INFO["defined_fraction"].items()))
 
     eq = {d: equal_jitter(results, d) for d in ("fig6", "keraal")}
     print("\nEqual jitter: least-lag searched point with TRAIN jitter <= the tuned paper LKF's; TEST numbers")

@@ -100,6 +100,10 @@ def _cmd_pair(a: argparse.Namespace) -> int:
         f"alignment: lag {res['alignment']['lag_frames']:.2f} frames, peak correlation "
         f"{res['alignment']['peak']:.3f}"
     )
+    residuals = ", ".join(f"{j} {v:.1f}" for j, v in res["joint_centre_residual_mm"].items())
+    print(f"mocap joint centres (functional), residual mm: {residuals}")
+    defined = ", ".join(f"{c} {v:.0%}" for c, v in res["defined_fraction"].items())
+    print(f"frames scored (angle defined in the mocap): {defined}")
     for kind in ("raw", "filtered"):
         print(f"\n{kind} ({a.filter if kind == 'filtered' else 'VA'}) vs mocap")
         print(format_table(res[kind]["channels"]))

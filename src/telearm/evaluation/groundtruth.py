@@ -1,19 +1,26 @@
 """Real ground truth: Kinect against Vicon (KERAAL), mocap with the noise model (DHP19), and recordings with
 no truth at all scored against a zero-phase reference of themselves (MSR Action3D, MSRC-12, ...).
 
-Vicon arm angles (KERAAL). The ART targets sit on segments, not on joints: "Right Arm" on the upper arm,
-"Right Forearm" on the forearm, "Right Hand" on the hand. The paper's angles depend only on the directions of
-the upper arm and the forearm, so we need directions, not joint centres:
+Vicon arm angles (KERAAL). The ART targets sit on segments, not on joints: "Right Shoulder" on the shoulder
+girdle, "Right Arm" on the upper arm, "Right Forearm" on the forearm, "Right Hand" on the hand. Each target
+has a full pose (position and orientation), so the joint between two neighbouring targets is found where it
+is, functionally: the point fixed in both targets' frames over the whole recording (SCoRE, Ehrig et al.,
+J. Biomech. 39, 2006: least squares over ``R_a c_a + t_a = R_b c_b + t_b``, one ``c`` per target). Shoulder
+= shoulder-girdle target x upper-arm target, elbow = upper arm x forearm, wrist = forearm x hand. On the CTK
+sample the two targets agree on each centre to 2-15 mm RMS (``functional_centre``'s residual), and the
+segments come out 0.25-0.28 m long, like the Kinect's 0.23-0.25 m. Chest and hips targets stand for
+SpineShoulder and SpineBase, so the VA's torso compensation works as on the Kinect (the hip centres are not
+used: the subject sits, and the thigh targets move too little to fix them).
 
-* upper arm: shoulder target -> upper-arm target (both on the upper arm's line, to within the targets'
-  offset from the bone);
-* forearm: forearm target -> hand target (the hand continues the forearm's line when the wrist is straight).
+``vicon_arm_skeleton`` keeps the older stand-ins, which need no orientations: directions from target to
+target, elbow = shoulder + 2 (arm - shoulder), wrist = elbow + (hand - forearm). They are biased by the
+targets' offsets from the bones (median 25-35 degrees between their segment directions and the Kinect's).
 
-A canonical skeleton is built with elbow = shoulder + 2 (arm - shoulder) (the arm target assumed halfway down
-the upper arm; the factor changes no angle) and wrist = elbow + (hand - forearm); chest and hips targets
-stand for SpineShoulder and SpineBase, so the VA's torso compensation works as on the Kinect. The target
-quaternions are not used: which local axis of each target lies along the bone is not documented, and
-positions alone fix the directions.
+Only defined angles are scored: a paper angle is measured on a 2-D projection of its segment, and where that
+projection is short (Gamma with the forearm hanging down, Beta with the arm pointing forward) the angle is
+not defined, two systems' joint definitions put it anywhere, and its error says nothing about the sensor or
+the filter. The truth is NaN (unscored) where its projection keeps less than ``DEFINED_RATIO`` of the
+segment's length.
 
 Time alignment (no timestamps): the mocap is resampled onto the Kinect's frame count over the same span, then
 the residual delay is the cross-correlation peak of hand height (the mean of both hands' y); the peak's value
@@ -29,13 +36,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 from scipy.signal import butter, filtfilt
+from scipy.spatial.transform import Rotation
 
-from telearm.angles import AngleSequence
+from telearm.angles import PAPER_CHANNELS, AngleSequence
 from telearm.evaluation.metrics import jitter_residual, lag_xcorr, metrics
 from telearm.evaluation.noise import KinectNoise, preset
 from telearm.filters import make_filter
 from telearm.skeleton import CANONICAL, CANONICAL_JOINTS, SkeletonSequence, to_canonical
 from telearm.vectorize import make_vectorizer
+from telearm.vectorize.paper import PaperVectorizer
 
 FloatArray = NDArray[np.float64]
 
@@ -50,41 +59,147 @@ DHP19_SPLITS: dict[str, tuple[str, ...]] = {
 #: the whole recording; only the frames of the split are scored.
 KERAAL_SPLITS: dict[str, tuple[float, float]] = {"all": (0.0, 1.0), "train": (0.0, 0.5), "test": (0.5, 1.0)}
 
+#: Score a truth angle only where its projection keeps at least this fraction of the segment's length: the
+#: segment is then at least 19.5 degrees off the axis the projection drops, and a joint error of a twentieth
+#: of the segment moves the angle by at most about 9 degrees (instead of anything, at 0).
+DEFINED_RATIO = 1.0 / 3.0
+
+#: Target pairs whose common joint is each canonical joint (module doc), per side.
+_FUNCTIONAL_JOINTS = (("Shoulder", "Shoulder", "Arm"), ("Elbow", "Arm", "Forearm"), ("Wrist", "Forearm", "Hand"))
+
 
 def _canonical(n: int) -> tuple[FloatArray, FloatArray]:
     return np.full((n, len(CANONICAL_JOINTS), 3), np.nan), np.zeros((n, len(CANONICAL_JOINTS)))
 
 
-def vicon_arm_skeleton(vicon: SkeletonSequence) -> SkeletonSequence:
-    """A canonical skeleton with elbows and wrists standing in from KERAAL's segment targets (module doc)."""
-    js = vicon.joint_set
-    n = len(vicon)
-    pos, conf = _canonical(n)
+def functional_centre(
+    pos_a: FloatArray, rot_a: FloatArray, pos_b: FloatArray, rot_b: FloatArray
+) -> tuple[FloatArray, float]:
+    """The joint between two rigid bodies, (N, 3), and the RMS distance (m) at which they disagree on it.
+
+    ``pos_*`` (N, 3) and ``rot_*`` (N, 3, 3) are each body's pose per frame (rotation: body axes to world).
+    SCoRE: the local offsets ``c_a``, ``c_b`` minimising ``sum |R_a c_a + t_a - R_b c_b - t_b|^2`` over the
+    frames where both are finite, by linear least squares; the centre is the mean of the two world points.
+    Rows with a missing pose are NaN. Needs motion in the joint: with none, every point along the bodies'
+    common axis fits and the offsets are the least-norm ones.
+    """
+    ok = np.isfinite(pos_a).all(1) & np.isfinite(pos_b).all(1)
+    ok &= np.isfinite(rot_a).all((1, 2)) & np.isfinite(rot_b).all((1, 2))
+    out = np.full(pos_a.shape, np.nan)
+    if ok.sum() < 2:
+        return out, float("nan")
+    n = int(ok.sum())
+    a = np.concatenate([rot_a[ok], -rot_b[ok]], axis=2).reshape(3 * n, 6)
+    offsets = np.linalg.lstsq(a, (pos_b[ok] - pos_a[ok]).reshape(3 * n), rcond=None)[0]
+    wa = np.einsum("nij,j->ni", rot_a[ok], offsets[:3]) + pos_a[ok]
+    wb = np.einsum("nij,j->ni", rot_b[ok], offsets[3:]) + pos_b[ok]
+    out[ok] = 0.5 * (wa + wb)
+    return out, float(np.sqrt(np.mean(np.sum((wa - wb) ** 2, axis=1))))
+
+
+def _rotations(quaternions: FloatArray) -> FloatArray:
+    """(N, 4) ``(x, y, z, w)`` quaternions as (N, 3, 3) matrices; NaN where a quaternion is zero or NaN."""
+    q = np.asarray(quaternions, dtype=np.float64)
+    norm = np.linalg.norm(q, axis=1)
+    ok = np.isfinite(norm) & (norm > 1e-9)
+    out = np.full((len(q), 3, 3), np.nan)
+    if ok.any():
+        out[ok] = Rotation.from_quat(q[ok]).as_matrix()
+    return out
+
+
+def _targets(vicon: SkeletonSequence) -> Callable[[str], tuple[FloatArray, FloatArray]]:
+    """Look-up of one target's positions (NaN where untracked) and confidences."""
 
     def target(name: str) -> tuple[FloatArray, FloatArray]:
-        i = js.names.index(name)
+        i = vicon.joint_set.names.index(name)
         ok = vicon.confidence[:, i] > 0
         return np.where(ok[:, None], vicon.positions[:, i], np.nan), vicon.confidence[:, i]
 
-    def put(name: str, p: FloatArray, c: FloatArray) -> None:
+    return target
+
+
+def _skeleton(
+    vicon: SkeletonSequence, joints: dict[str, tuple[FloatArray, FloatArray]], how: str
+) -> SkeletonSequence:
+    """A canonical skeleton of ``joints`` (name -> positions, confidences) plus the torso and head stand-ins."""
+    pos, conf = _canonical(len(vicon))
+    target = _targets(vicon)
+    for canon, own in (("SpineShoulder", "Chest"), ("SpineBase", "Hips"), ("Head", "Head")):
+        joints[canon] = target(own)
+    for name, (p, c) in joints.items():
         k = CANONICAL.index(name)
         pos[:, k] = p
         conf[:, k] = np.where(np.isfinite(p).all(axis=1), c, 0.0)
+    return SkeletonSequence(vicon.timestamps, pos, conf, CANONICAL, f"{vicon.source} ({how})")
 
-    for side, own in (("Right", "Right"), ("Left", "Left")):
-        s, cs = target(f"{own}Shoulder")
-        a, ca = target(f"{own}Arm")
-        f, cf = target(f"{own}Forearm")
-        h, ch = target(f"{own}Hand")
+
+def vicon_arm_skeleton(vicon: SkeletonSequence) -> SkeletonSequence:
+    """The older stand-ins: elbows and wrists placed from target-to-target directions (module doc)."""
+    target = _targets(vicon)
+    joints = {}
+    for side in ("Right", "Left"):
+        s, cs = target(f"{side}Shoulder")
+        a, ca = target(f"{side}Arm")
+        f, cf = target(f"{side}Forearm")
+        h, ch = target(f"{side}Hand")
         elbow = s + 2.0 * (a - s)
-        put(f"Shoulder{side}", s, cs)
-        put(f"Elbow{side}", elbow, np.minimum(cs, ca))
-        put(f"Wrist{side}", elbow + (h - f), np.minimum(cf, ch))
-        put(f"Hand{side}", h, ch)
-    for canon, own in (("SpineShoulder", "Chest"), ("SpineBase", "Hips"), ("Head", "Head")):
-        p, c = target(own)
-        put(canon, p, c)
-    return SkeletonSequence(vicon.timestamps, pos, conf, CANONICAL, vicon.source + " (arm stand-ins)")
+        joints[f"Shoulder{side}"] = (s, cs)
+        joints[f"Elbow{side}"] = (elbow, np.minimum(cs, ca))
+        joints[f"Wrist{side}"] = (elbow + (h - f), np.minimum(cf, ch))
+        joints[f"Hand{side}"] = (h, ch)
+    return _skeleton(vicon, joints, "arm stand-ins")
+
+
+def vicon_joint_skeleton(
+    vicon: SkeletonSequence, orientations: FloatArray
+) -> tuple[SkeletonSequence, dict[str, float]]:
+    """A canonical skeleton with functional shoulder, elbow and wrist centres from KERAAL's target poses
+    (``orientations`` (T, 17, 4), module doc), and each centre's residual in metres."""
+    target = _targets(vicon)
+    joints = {}
+    residuals: dict[str, float] = {}
+    for side in ("Right", "Left"):
+        joints[f"Hand{side}"] = target(f"{side}Hand")
+        for joint, first, second in _FUNCTIONAL_JOINTS:
+            (p1, c1), (p2, c2) = target(f"{side}{first}"), target(f"{side}{second}")
+            q1 = orientations[:, vicon.joint_set.names.index(f"{side}{first}")]
+            q2 = orientations[:, vicon.joint_set.names.index(f"{side}{second}")]
+            centre, residuals[f"{joint}{side}"] = functional_centre(p1, _rotations(q1), p2, _rotations(q2))
+            joints[f"{joint}{side}"] = (centre, np.minimum(c1, c2))
+    return _skeleton(vicon, joints, "functional joint centres"), residuals
+
+
+def defined_truth(
+    truth: SkeletonSequence, n_out: int, shift: float = 0.0, vectorizer: PaperVectorizer | None = None
+) -> FloatArray:
+    """The VA's angles of ``truth`` resampled onto ``n_out`` frames (``resample_index``), NaN where an angle
+    is not defined enough to score (its resampled projection ratio below ``DEFINED_RATIO``)."""
+    va = vectorizer or PaperVectorizer()
+    values = resample_index(va.sequence(truth).values, n_out, shift=shift)
+    ratio = resample_index(va.projection_ratios(truth.positions, truth.confidence, truth.joint_set), n_out, shift)
+    with np.errstate(invalid="ignore"):
+        return np.where(ratio >= DEFINED_RATIO, values, np.nan)
+
+
+def keraal_truth(sensor: SkeletonSequence, mocap_path: str | Path) -> tuple[FloatArray, dict[str, Any]]:
+    """The KERAAL Vicon's defined paper angles on the sensor's frames, and how they were obtained: the
+    alignment (lag, peak), the joint centres' residuals, the fraction of frames scored per channel."""
+    from telearm.formats import read_keraal_vicon, read_keraal_vicon_orientations
+
+    vicon, residuals = vicon_joint_skeleton(
+        read_keraal_vicon(mocap_path), read_keraal_vicon_orientations(mocap_path)
+    )
+    al = align(hand_height(to_canonical(sensor)), hand_height(vicon))
+    shift = al["lag_frames"] if np.isfinite(al["lag_frames"]) else 0.0
+    truth = defined_truth(vicon, len(sensor), shift)
+    info = {
+        "alignment": al,
+        "mocap_frames": len(vicon),
+        "joint_centre_residual_mm": {k: 1000.0 * v for k, v in residuals.items()},
+        "defined_fraction": {c: float(np.isfinite(truth[:, k]).mean()) for k, c in enumerate(PAPER_CHANNELS)},
+    }
+    return truth, info
 
 
 def resample_index(values: FloatArray, n_out: int, shift: float = 0.0) -> FloatArray:
@@ -143,18 +258,13 @@ def evaluate_pair(
 
     ``split`` (KERAAL_SPLITS) scores only that part of the recording, for tuning on one half and reporting
     on the other."""
-    from telearm.formats import read_keraal_vicon, read_skeletons
+    from telearm.formats import read_skeletons
 
     sensor = kinect if kinect is not None else read_skeletons(kinect_path)
-    vicon = vicon_arm_skeleton(read_keraal_vicon(mocap_path))
+    truth, info = keraal_truth(sensor, mocap_path)
     if progress:
-        progress(f"read {len(sensor)} sensor frames and {len(vicon)} mocap frames")
-    sensor_c = to_canonical(sensor)
-    al = align(hand_height(sensor_c), hand_height(vicon))
-    va = make_vectorizer("paper")
-    raw = va.sequence(sensor)
-    truth_full = va.sequence(vicon).values
-    truth = resample_index(truth_full, len(sensor), shift=al["lag_frames"] if np.isfinite(al["lag_frames"]) else 0)
+        progress(f"read {len(sensor)} sensor frames and {info['mocap_frames']} mocap frames")
+    raw = make_vectorizer("paper").sequence(sensor)
     filtered = make_filter(filter_name, **dict(params or {})).run(raw)
     dt = np.diff(sensor.timestamps)
     fps = float(1.0 / np.median(dt)) if dt.size and np.median(dt) > 0 else 30.0
@@ -167,8 +277,7 @@ def evaluate_pair(
         "sensor": str(kinect_path),
         "mocap": str(mocap_path),
         "frames": len(sensor),
-        "mocap_frames": len(vicon),
-        "alignment": al,
+        **info,
         "filter": filter_name,
         "params": dict(params or {}),
         "raw": {"channels": _score_channels(raw, truth, fps)},

@@ -119,6 +119,26 @@ class PaperVectorizer(Vectorizer):
     def compute(
         self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
     ) -> tuple[FloatArray, FloatArray]:
+        first, second, segs, c = self._projections(positions, confidence, joint_set)
+        values = angle_between(np.stack([first, second], axis=-1), PAPER_AXIS)
+        if self.geometric_confidence:
+            c = c * np.clip(_ratio2(first, second, segs), self.geometric_floor, 1.0)
+        bad = ~np.isfinite(values)
+        return np.where(bad, np.nan, values), np.where(bad, 0.0, c)
+
+    def projection_ratios(self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet) -> FloatArray:
+        """``L_proj / L`` per channel: how much of its segment each angle's 2-D projection keeps (0..1; NaN where
+        the segment is missing). Near 0 the angle is undefined (Gamma with the forearm hanging straight down):
+        any joint error turns it anywhere, which is why ground truth is scored only where this is large."""
+        first, second, segs, _ = self._projections(positions, confidence, joint_set)
+        with np.errstate(invalid="ignore"):
+            return np.sqrt(_ratio2(first, second, segs))
+
+    def _projections(
+        self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """Per channel the two components its angle is measured on, the segments (body frame) and the
+        channel's tracking confidence."""
         plan = _plan(joint_set)
         pos = np.asarray(positions, dtype=np.float64)[..., plan.columns, :]
         conf = np.asarray(confidence, dtype=np.float64)[..., plan.columns]
@@ -151,22 +171,17 @@ class PaperVectorizer(Vectorizer):
         second = np.stack(
             [z[..., 0], y[..., 0], z[..., 1], z[..., 1], z[..., 2], y[..., 2], z[..., 3], z[..., 3]], -1
         )
-        values = angle_between(np.stack([first, second], axis=-1), PAPER_AXIS)
         seg_conf = np.minimum(conf[..., _SEG_START], conf[..., _SEG_END])
         seg_conf = np.minimum(seg_conf, torso[..., None])
-        c = seg_conf[..., _CHANNEL_SEG]
-        if self.geometric_confidence:
-            c = c * self._precision_weight(first, second, segs)
-        bad = ~np.isfinite(values)
-        return np.where(bad, np.nan, values), np.where(bad, 0.0, c)
+        return first, second, segs, seg_conf[..., _CHANNEL_SEG]
 
-    def _precision_weight(self, first: FloatArray, second: FloatArray, segs: FloatArray) -> FloatArray:
-        """``clip((L_proj / L) ** 2, floor, 1)`` per channel; NaN where the segment is missing (masked later)."""
-        proj2 = first * first + second * second
-        seg2 = np.einsum("...si,...si->...s", segs, segs)[..., _CHANNEL_SEG]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            ratio = proj2 / seg2
-        return np.clip(ratio, self.geometric_floor, 1.0)
+
+def _ratio2(first: FloatArray, second: FloatArray, segs: FloatArray) -> FloatArray:
+    """``(L_proj / L) ** 2`` per channel; NaN where the segment is missing."""
+    proj2 = first * first + second * second
+    seg2 = np.einsum("...si,...si->...s", segs, segs)[..., _CHANNEL_SEG]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return proj2 / seg2  # type: ignore[no-any-return]
 
 
 # Joint columns gathered per frame, in this order (absent joints are gathered as column 0 and masked).
