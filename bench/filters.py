@@ -37,7 +37,9 @@ Protocol (the numbers printed are only what this script measured in this run):
   for scales) with one fixed seed, plus the filter's defaults; stage 2: ``budget / 2`` points perturbed
   around the best so far (``perturb``). 37 evaluations per filter and data set.
   The offline smoothers (``rts``, ``zero-phase``) are tuned the same way: they are the bound.
-* Reported on TEST: strict accuracy (``1 - sum|x - r| / sum|r|``), RMSE, lag (frames and ms), jitter.
+* Reported on TEST: strict accuracy (``1 - sum|x - r| / sum|r|``), RMSE, lag (frames and ms), jitter, and
+  excursion (``metrics.excursion``: how far the output leaves the reference's range within +-5 frames; it
+  shows overshoot on real references, where reversals are not clean). Excursion is reported, not tuned on.
   Jitter is ``metrics.jitter_residual`` (RMS second difference of the error, degrees): the Fig. 6 truth never
   holds still, so ``metrics.jitter`` is undefined there; one jitter for every data set.
 * Equal jitter (Casiez et al. 2012's method): among each filter's searched points, the one with the least
@@ -70,7 +72,7 @@ from telearm.evaluation.groundtruth import (
     keraal_truth,
     zero_phase_reference,
 )
-from telearm.evaluation.metrics import jitter_residual, lag_xcorr, rmse, strict_accuracy
+from telearm.evaluation.metrics import excursion, jitter_residual, lag_xcorr, rmse, strict_accuracy
 from telearm.evaluation.noise import preset
 from telearm.evaluation.runner import SPLITS
 from telearm.evaluation.scenarios import make_scenario
@@ -299,7 +301,8 @@ def _filtered(case: Case, name: str, params: dict[str, Any]) -> FloatArray:
 
 
 def score(cases: list[Case], name: str, params: dict[str, Any]) -> dict[str, float]:
-    """Mean over cases and scored channels of strict accuracy, RMSE, lag, added lag and jitter."""
+    """Mean over cases and scored channels of strict accuracy, RMSE, lag, added lag, jitter and excursion
+    (``metrics.excursion``; its max is the largest over all channels and cases)."""
     rows = []
     for case in cases:
         out = _filtered(case, name, params)
@@ -308,11 +311,13 @@ def score(cases: list[Case], name: str, params: dict[str, Any]) -> dict[str, flo
             x, r = out[case.mask, k], case.truth[case.mask, k]
             lag, _ = lag_xcorr(x, r, int(case.fps))
             rows.append((strict_accuracy(x, r), rmse(x, r), lag, 1000.0 * lag / case.fps, jitter_residual(x, r),
-                         lag - raw_lag[j]))  # fmt: skip
+                         lag - raw_lag[j], *excursion(x, r)))  # fmt: skip
     a = np.array(rows, dtype=float)
     m = np.nanmean(a, axis=0)
-    keys = ("strict_accuracy", "rmse_deg", "lag_frames", "lag_ms", "jitter_deg", "added_lag_frames")
-    res = {k: float(v) for k, v in zip(keys, m, strict=True)}
+    keys = ("strict_accuracy", "rmse_deg", "lag_frames", "lag_ms", "jitter_deg", "added_lag_frames",
+            "excursion_mean_deg")  # fmt: skip
+    res = {k: float(v) for k, v in zip(keys, m[: len(keys)], strict=True)}
+    res["excursion_max_deg"] = float(np.nanmax(a[:, 7]))
     res["abs_added_lag_frames"] = float(np.nanmean(np.abs(a[:, 5])))
     res["objective"] = res["rmse_deg"] + LAG_WEIGHT * max(0.0, res["abs_added_lag_frames"] - LAG_FREE)
     return res
@@ -563,13 +568,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"TEST results (input: {va}; tuned on TRAIN; see the module docstring for the split).")
     print("lag: filtered vs reference;", end=" ")
     print("+lag: the lag the filter adds to the raw VA's, per channel (KERAAL's raw is not at lag 0).")
-    print(hdr.replace("jitter", "+lag fr  jitter"))
+    print("exc: excursion beyond the reference's range within +-5 frames, mean / max (metrics.excursion).")
+    print(hdr.replace("jitter", "+lag fr  jitter   exc mean/max"))
     for d in CASES:
         for f in FILTERS:
             r = results[(d, f)]
             m = r["test"]
             print(f"{d:7} {f:17} {m['strict_accuracy']:7.3f} {m['rmse_deg']:7.2f} {m['lag_frames']:7.2f} "
-                  f"{m['lag_ms']:7.1f} {m['added_lag_frames']:7.2f} {m['jitter_deg']:7.3f}  "
+                  f"{m['lag_ms']:7.1f} {m['added_lag_frames']:7.2f} {m['jitter_deg']:7.3f} "
+                  f"{m['excursion_mean_deg']:6.2f}/{m['excursion_max_deg']:6.1f}  "
                   f"{_fmt_params(r['params'])}")  # fmt: skip
         print()
     print("KERAAL test half: mean raw VA error vs Vicon per channel (deg; a filter cannot remove it):")

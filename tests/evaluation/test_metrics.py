@@ -89,3 +89,21 @@ def test_ramp_frames_survive_timing_jitter():
     r = make_scenario("fig6", seed=1, timing_jitter=0.003).truth.channel("right.alpha")
     assert mt.ramp_mask(r).sum() > 700  # 800 frames less the neighbourhoods of 3 reversals and the ends
     assert mt.lag_ramp(_delay(r, 6), r) == pytest.approx(6, abs=0.6)
+
+
+def test_excursion_counts_only_leaving_the_local_range():
+    r = np.concatenate([np.linspace(0, 90, 31), np.full(40, 90.0)])  # a ramp, then a stop
+    lagged = np.concatenate([np.zeros(3), r[:-3]])  # 3 frames late: always inside the local range
+    assert mt.excursion(lagged, r) == (0.0, 0.0)
+    over = r.copy()
+    over[33:36] += [6.0, 10.0, 4.0]  # overshoots the stop
+    mean, mx = mt.excursion(over, r)
+    assert mx == pytest.approx(10.0)
+    assert mean == pytest.approx(20.0 / len(r))
+    under = r.copy()
+    under[50] -= 2.0  # a dip below a still reference
+    assert mt.excursion(under, r)[1] == pytest.approx(2.0)
+    r_gap = r.copy()
+    r_gap[30:40] = np.nan  # no reference there: those frames are not scored, the rest still are
+    assert mt.excursion(over, r_gap)[1] == pytest.approx(0.0)
+    assert "excursion_max_deg" in mt.metrics(over, r)

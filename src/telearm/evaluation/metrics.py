@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.ndimage import maximum_filter1d, minimum_filter1d
 
 FloatArray = NDArray[np.float64]
 
@@ -198,12 +199,30 @@ def overshoot(x: ArrayLike, r: ArrayLike, window: int = 30) -> tuple[float, floa
     return float(np.mean(out)), float(np.max(out))
 
 
+def excursion(x: ArrayLike, r: ArrayLike, window: int = 5) -> tuple[float, float]:
+    """Mean (over valid frames) and max of how far x leaves the range the reference spans within ``window``
+    frames either side: ``max(0, x[t] - max r[t-w : t+w+1], min r[t-w : t+w+1] - x[t])``, degrees.
+
+    Unlike ``overshoot`` it needs no clean reversals, so it applies to real references: a filter that lags by
+    up to ``window`` frames shows none, one that overshoots a stop (or passes on noise) shows by how much.
+    """
+    xa, ra, ok = _pair(x, r)
+    if not ok.any():
+        return float("nan"), float("nan")
+    size = 2 * window + 1
+    hi = maximum_filter1d(np.where(np.isfinite(ra), ra, -np.inf), size, mode="nearest")
+    lo = minimum_filter1d(np.where(np.isfinite(ra), ra, np.inf), size, mode="nearest")
+    e = np.maximum(0.0, np.maximum(xa[ok] - hi[ok], lo[ok] - xa[ok]))
+    return float(np.mean(e)), float(np.max(e))
+
+
 def metrics(x: ArrayLike, r: ArrayLike, fps: float = 30.0, max_lag: int = 60) -> dict[str, float]:
     """Every metric of ``x`` against ``r``, as one flat dict (the table the CLI, bench and report show)."""
     xa, ra, ok = _pair(x, r)
     lag, peak = lag_xcorr(xa, ra, max_lag)
     ramp = lag_ramp(xa, ra)
     over_mean, over_max = overshoot(xa, ra)
+    exc_mean, exc_max = excursion(xa, ra)
     out: dict[str, float] = {f"paper_{k}": paper_accuracy(xa, ra, k) for k in PAPER_READINGS}
     out.update(
         strict_accuracy=strict_accuracy(xa, ra),
@@ -218,6 +237,8 @@ def metrics(x: ArrayLike, r: ArrayLike, fps: float = 30.0, max_lag: int = 60) ->
         jitter_residual_deg=jitter_residual(xa, ra),
         overshoot_mean_deg=over_mean,
         overshoot_max_deg=over_max,
+        excursion_mean_deg=exc_mean,
+        excursion_max_deg=exc_max,
         n_valid=float(ok.sum()),
         n_nan=float((~ok).sum()),
     )
