@@ -235,3 +235,53 @@ def test_constant_position_model_smooths_without_overshoot_and_lags_ramps() -> N
     assert np.max(np.abs(lag_cv)) < 1e-6 and np.min(lag_cp) > 0.5  # cv follows a ramp exactly, cp trails
     with pytest.raises(ValueError, match="model must be"):
         TelearmFilter(model="ca")
+
+
+def _disturbed_stream() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """8 channels, jittered frame times, every kind of sample: outliers, a jump (gate reset), inferred, lost
+    for a moment and for long, NaN with confidence 1, a wild value with confidence 0, a channel seen late."""
+    rng = np.random.default_rng(11)
+    n, k = 300, 8
+    t = np.cumsum(rng.uniform(0.025, 0.042, n))
+    z = fold(90.0 + 100.0 * np.sin(t[:, None] * 1.5 + np.arange(k)) + rng.normal(0.0, 6.0, (n, k)))
+    c = np.where(rng.random((n, k)) < 0.1, 0.5, 1.0)
+    wild = rng.random((n, k)) < 0.04
+    z[wild] = rng.uniform(0.0, 180.0, wild.sum())
+    z[150:170, 3] = 20.0
+    lost = rng.random((n, k)) < 0.03
+    c[lost], z[lost] = 0.0, np.nan
+    c[60:90, 5], z[60:90, 5] = 0.0, np.nan
+    z[200, 1] = np.nan
+    c[210, 2], z[210, 2] = 0.0, 170.0
+    c[:12, 7], z[:12, 7] = 0.0, np.nan
+    return t, z, c
+
+
+@pytest.mark.parametrize(
+    ("params", "sums", "weighted"),
+    [
+        ({}, [30014.715509358, 29730.266158641, 26653.631148841, 24888.738779944, 23976.484989625,
+              27064.45947439, 29350.645256039, 28170.074032729],
+         [4406889.050736, 4541770.960697, 4093250.316789, 3820431.566341, 3524884.027008, 3901482.01439,
+          4270546.218972, 4548437.786975]),
+        ({"lead": 0.05, "gate": 2.5, "gate_reset": 4},
+         [29999.350971736, 29507.354901965, 26509.385305913, 24591.715877408, 24070.970068663,
+          27290.489025714, 29478.633406099, 28157.921110217],
+         [4421804.135331, 4524039.959892, 4081372.643815, 3761371.708136, 3516452.238348, 3932871.844528,
+          4297736.579579, 4568711.090937]),
+        ({"model": "cp", "q": 300.0, "steady_state": False},
+         [29785.339222142, 30026.667904189, 27247.933713199, 25163.692441866, 23819.607518863,
+          26792.512515858, 28988.382545511, 28342.652339964],
+         [4341749.793666, 4548014.470047, 4201986.422776, 3903876.528343, 3538565.360287, 3839995.933913,
+          4186452.435192, 4528821.701518]),
+    ],
+)  # fmt: skip
+def test_outputs_equal_the_unoptimised_implementation(
+    params: dict[str, object], sums: list[float], weighted: list[float]
+) -> None:
+    """The hot path's buffers and scalar gate bookkeeping change no output: per-channel sums (plain and
+    frame-weighted, NaN counted as -1) recorded from the implementation before they were introduced."""
+    t, z, c = _disturbed_stream()
+    out = np.nan_to_num(_run(TelearmFilter(**params), t, z, c), nan=-1.0)  # type: ignore[arg-type]
+    assert np.allclose(out.sum(0), sums, rtol=0.0, atol=1e-6)
+    assert np.allclose((out * np.arange(len(t))[:, None]).sum(0), weighted, rtol=0.0, atol=1e-4)

@@ -29,8 +29,12 @@ Why each piece is there (the measurements are in docs/filters.md, "telearm (the 
 * **Missing data.** Predicted through for up to ``max_gap`` seconds, then the rate is zeroed so the output
   holds (a servo must not keep moving on a stale trend); a channel is NaN only before its first sample.
 
-Cost: the common frame (every channel measured) is about 25 numpy operations on (K,) arrays, stacked where
-the algebra allows; the state lives in a (2, K) mean and a (3, K) covariance (P00, P01, P11).
+Cost: the state lives in a (2, K) mean and a (3, K) covariance (P00, P01, P11), stacked so that one matmul
+predicts both. On K = 8 channels numpy's per-call overhead is the cost, so the common frame (every channel
+measured, gated or not) is 27 ufunc calls, the matmul included, on (K,) rows into preallocated buffers (a
+call that allocates or broadcasts costs about twice as much), with no reductions, masks or ``np.where``; the
+gate's per-channel decisions and counters are plain Python over K floats (``_gate_test``, ``_gated``). The
+arithmetic is the same, operation for operation, as the straightforward vectorised form: bit-identical output.
 **Steady state.** With a fixed frame interval and fixed confidences the covariance does not depend on the
 data: the Riccati recursion converges to a fixed P and a fixed gain. Once P stops changing (relative change
 at most ``STEADY_RTOL`` between two such frames) the filter keeps that gain and skips the covariance algebra
@@ -44,10 +48,14 @@ import numpy as np
 
 from telearm.filters.base import Filter, FloatArray
 
+# The ufuncs of the hot path, bound once: a module global is a cheaper look-up than ``np.``'s attribute.
+_add, _sub, _mul, _div = np.add, np.subtract, np.multiply, np.divide
+_mod, _abs, _copysign, _matmul = np.mod, np.abs, np.copysign, np.matmul
+
 
 def fold(theta: FloatArray) -> FloatArray:
     """The VA's unsigned angle of an unfolded angle: reflect at 0 and 180 (period 360)."""
-    return 180.0 - np.abs(np.mod(theta, 360.0) - 180.0)  # type: ignore[no-any-return]
+    return 180.0 - _abs(_mod(theta, 360.0) - 180.0)  # type: ignore[no-any-return]
 
 
 class TelearmFilter(Filter):
@@ -124,21 +132,35 @@ class TelearmFilter(Filter):
         self._Z = np.zeros((5, k))  # mean and covariance stacked, so that one matmul predicts both
         self.x = self._Z[:2]
         self.P = self._Z[2:]
+        # Row views and work buffers: a ufunc on 1-D (K,) arrays into a preallocated buffer costs about half
+        # of one that allocates or broadcasts, and the hot path is nothing but such calls.
+        self._x0, self._x1 = self._Z[0], self._Z[1]
+        self._p00, self._p01, self._p11 = self._Z[2], self._Z[3], self._Z[4]
         self._zbuf = np.empty((5, k))
+        self._QF = np.empty((5, k))  # the noise term Qv, broadcast once per interval instead of every frame
+        self._QF[:] = self._Qv
+        self._c180 = np.full(k, 180.0)
+        self._c360 = np.full(k, 360.0)
+        self._one = np.ones(k)
+        self._y = np.empty(k)  # the innovation (_innovation's result)
+        self._yy, self._s0, self._d2 = np.empty(k), np.empty(k), np.empty(k)
+        self._b1, self._b2, self._b3 = np.empty(k), np.empty(k), np.empty(k)
         self._cbytes = b""  # the last frame's confidences, and what they gave (see _confidences)
         self._c_ok = False
         self._rc = np.empty(k)
         self.seen = np.zeros(k, dtype=bool)
         self._all_seen = False
         self._last = np.full(k, -np.inf)  # time of each channel's last measurement
-        self._n_out = np.zeros(k, dtype=np.int64)
+        self._n_out = [0] * k  # consecutive gated samples per channel (a list: the gate's logic is scalar)
         self._gain = np.empty((2, k))
+        self._g0, self._g1 = self._gain[0], self._gain[1]
         self._any_out = False
         self._t_all = -np.inf  # last time every channel was measured (the fast path's _last)
         self._steady = False  # the gain is frozen (see _try_freeze)
         self._c_run = b""  # confidences of the last plain (fast, ungated) update
         self._p_run = np.full((3, k), np.nan)  # and the covariance it left
         self._dt_run = -1.0
+        self._y2_gate: list[float] = []
 
     def _transition(self, dt: float) -> None:
         """Write the predict map M (5x5) and its noise term for a step of dt, in place.
@@ -149,6 +171,7 @@ class TelearmFilter(Filter):
         q, M, Qv = self.q, self._M, self._Qv
         if self.model == "cp":  # random walk: theta' = theta, P00' = P00 + q dt; the rate stays 0
             Qv[2, 0] = q * dt
+            self._QF[2] = Qv[2, 0]
             self._dt = dt
             return
         M[0, 1] = dt
@@ -158,11 +181,12 @@ class TelearmFilter(Filter):
         Qv[2, 0] = q * dt**3 / 3.0
         Qv[3, 0] = q * dt * dt / 2.0
         Qv[4, 0] = q * dt
+        self._QF[2:] = Qv[2:]
         self._dt = dt
 
     def _predict(self) -> None:
-        np.matmul(self._M, self._Z, out=self._zbuf)
-        np.add(self._zbuf, self._Qv, out=self._Z)
+        _matmul(self._M, self._Z, self._zbuf)
+        _add(self._zbuf, self._QF, self._Z)
 
     def _confidences(self, confidence: FloatArray) -> tuple[bool, FloatArray]:
         """Whether every channel is confident, and ``r / confidence``: recomputed only when they change."""
@@ -171,18 +195,38 @@ class TelearmFilter(Filter):
             self._cbytes = cb
             self._c_ok = bool(confidence.min() > 0)
             if self._c_ok:
-                np.divide(self.r, confidence, out=self._rc)
+                _div(self.r, confidence, out=self._rc)
         return self._c_ok, self._rc
 
     def _innovation(self, m: FloatArray) -> FloatArray:
-        """Measurement minus prediction, with m reflected into the prediction's neighbourhood (the fold)."""
-        p = self.x[0]
+        """Measurement minus prediction, with m reflected into the prediction's neighbourhood (the fold).
+
+        The result is a work buffer, valid until the next call."""
+        y = self._y
         if not self.fold_angles:
-            return m - p  # type: ignore[no-any-return]
+            return _sub(m, self._x0, y)  # type: ignore[no-any-return]
         # d > 0 on the rising half of the fold, where d(fold)/d(theta) = +1; there fold(p) = 180 - d, and
         # y = sign(d) (m - fold(p)) = d + sign(d) (m - 180).
-        d = 180.0 - np.mod(p, 360.0)
-        return d + np.copysign(1.0, d) * (m - 180.0)  # type: ignore[no-any-return]
+        d, sgn, mc = self._b1, self._b2, self._b3
+        _mod(self._x0, self._c360, d)
+        _sub(self._c180, d, d)
+        _copysign(self._one, d, sgn)
+        _sub(m, self._c180, mc)
+        _mul(sgn, mc, mc)
+        return _add(d, mc, y)  # type: ignore[no-any-return]
+
+    def _output(self) -> FloatArray:
+        """A new array: ``fold(theta + lead * rate)`` (without the fold if ``fold_angles`` is off)."""
+        src = self._x0
+        if self.lead != 0.0:
+            src = _mul(self._x1, self.lead, self._b1)
+            _add(self._x0, src, src)
+        if not self.fold_angles:
+            return src.copy()
+        b = _mod(src, self._c360, self._b1)  # fold(), one buffer
+        _sub(b, self._c180, b)
+        _abs(b, b)
+        return _sub(self._c180, b)  # type: ignore[no-any-return]
 
     def step(self, t: float, values: FloatArray, confidence: FloatArray) -> FloatArray:
         m = np.asarray(values, dtype=np.float64)
@@ -212,17 +256,19 @@ class TelearmFilter(Filter):
             self._steady = False
             return None
         self._t = t
-        self.x[0] += dt * self.x[1]
+        x0, x1, b = self._x0, self._x1, self._b1
+        _add(x0, _mul(x1, dt, b), x0)
         y = self._innovation(m)
-        if not bool((y * y <= self._y2_gate).all()):  # gated, or NaN: the full path decides
+        yy = _mul(y, y, self._yy).tolist()
+        if not all(v <= g for v, g in zip(yy, self._y2_gate, strict=True)):  # gated, or NaN: the full path decides
             self._steady = False  # the mean is predicted already: predict the covariance alone
-            np.matmul(self._M[2:, 2:], self.P, out=self._zbuf[2:])
-            np.add(self._zbuf[2:], self._Qv[2:], out=self.P)
+            _matmul(self._M[2:, 2:], self.P, self._zbuf[2:])
+            _add(self._zbuf[2:], self._QF[2:], self.P)
             return None
-        self.x += self._gain * y
+        _add(x0, _mul(self._g0, y, b), x0)
+        _add(x1, _mul(self._g1, y, b), x1)
         self._t_all = t
-        out = self.x[0] if self.lead == 0.0 else self.x[0] + self.lead * self.x[1]
-        return fold(out) if self.fold_angles else out.copy()
+        return self._output()
 
     def _try_freeze(self, confidence: FloatArray, s0: FloatArray) -> None:
         """After a plain update: freeze the gain if P is where the last plain update with the same interval and
@@ -230,14 +276,24 @@ class TelearmFilter(Filter):
         if (
             self._dt_run == self._dt
             and confidence.tobytes() == self._c_run
-            and bool((np.abs(self.P - self._p_run) <= self.STEADY_RTOL * np.abs(self.P)).all())
+            and bool((_abs(self.P - self._p_run) <= self.STEADY_RTOL * _abs(self.P)).all())
         ):
             self._steady = True
-            self._y2_gate = self._g2 * s0  # the gate on y*y, s0 being constant from now on
+            self._y2_gate = (self._g2 * s0).tolist()  # the gate on y*y, s0 being constant from now on
             return
         self._dt_run = self._dt
         self._c_run = confidence.tobytes()
         self._p_run[:] = self.P
+
+    def _gate_test(self, y: FloatArray, s0: FloatArray) -> tuple[float, list[float]]:
+        """The largest normalised squared innovation ``y * y / s0`` (NaN if any is NaN) and all of them, as
+        Python floats: the gate's decisions are then scalar work, cheaper than numpy calls on K values."""
+        yy = _mul(y, y, self._yy)
+        d2 = _div(yy, s0, self._d2)
+        l2 = d2.tolist()
+        total = sum(l2)  # NaN if some term is; then numpy's max, as max() alone does not propagate a NaN
+        worst = max(l2) if total == total else float(d2.max())
+        return worst, l2
 
     def _full_step(self, t: float, m: FloatArray, confidence: FloatArray) -> FloatArray:
         """Update with the covariance (state and covariance already predicted to t)."""
@@ -246,17 +302,16 @@ class TelearmFilter(Filter):
         c_ok, rc = self._confidences(confidence) if self._all_seen else (False, self._rc)
         if c_ok:
             # Every channel confident: innovations first; their normalised square's maximum is NaN if any
-            # value is missing (-> masked path) and says in one reduction whether any sample is gated.
+            # value is missing (-> masked path) and says whether any sample is gated.
             y = self._innovation(m)
-            s0 = self.P[0] + rc
-            d2 = y * y / s0
-            worst = d2.max()
+            s0 = _add(self._p00, rc, self._s0)
+            worst, d2 = self._gate_test(y, s0)
             if worst <= self._g2:
                 self._apply(y, s0)
                 done = plain = True
                 if self.steady_state and not self._any_out:
                     self._try_freeze(confidence, s0)
-            elif np.isfinite(worst):
+            elif worst < np.inf:  # finite (NaN fails every comparison): some samples gated
                 self._gated(m, confidence, y, s0, d2)
                 done = True
         if not plain:
@@ -266,43 +321,54 @@ class TelearmFilter(Filter):
         else:
             self._t_all = t
         if done and self._any_out and worst <= self._g2:
-            self._n_out[:] = 0
+            self._n_out = [0] * self._k
             self._any_out = False
-        out = self.x[0] if self.lead == 0.0 else self.x[0] + self.lead * self.x[1]
-        out = fold(out) if self.fold_angles else out.copy()
+        out = self._output()
         if not self._all_seen:
             out[~self.seen] = np.nan
         return out
 
     def _apply(self, y: FloatArray, s: FloatArray) -> None:
-        """The Kalman update of every channel with innovation y and its variance s."""
-        P = self.P
-        gain = self._gain
-        np.divide(P[:2], s, out=gain)
-        self.x += gain * y
-        k1p01 = gain[1] * P[1]
-        P[:2] -= gain[0] * P[:2]
-        P[2] -= k1p01
+        """The Kalman update of every channel with innovation y and its variance s (row by row: see
+        _allocate)."""
+        x0, x1, p00, p01, p11 = self._x0, self._x1, self._p00, self._p01, self._p11
+        g0, g1, b, k1p01 = self._g0, self._g1, self._b1, self._b2
+        _div(p00, s, g0)
+        _div(p01, s, g1)
+        _add(x0, _mul(g0, y, b), x0)
+        _add(x1, _mul(g1, y, b), x1)
+        _mul(g1, p01, k1p01)
+        _sub(p00, _mul(g0, p00, b), p00)
+        _sub(p01, _mul(g0, p01, b), p01)
+        _sub(p11, k1p01, p11)
 
-    def _gated(self, m: FloatArray, c: FloatArray, y: FloatArray, s0: FloatArray, d2: FloatArray) -> None:
-        """Some innovations beyond the gate: inflate their R onto the gate; restart long runs of them."""
-        gated = d2 > self._g2
+    def _gated(self, m: FloatArray, c: FloatArray, y: FloatArray, s0: FloatArray, d2: list[float]) -> None:
+        """Some innovations beyond the gate (``d2`` from _gate_test): inflate their R onto the gate (s0 is
+        overwritten); restart long runs of them."""
+        g2 = self._g2
         self._any_out = True
-        self._n_out = np.where(gated, self._n_out + 1, 0)
-        s = np.where(gated, y * y / self._g2, s0)
-        restart = self._n_out >= self.gate_reset
-        if restart.any():  # a real jump, not an outlier: start again at the measurement
-            self._restart(restart, m, c)
-            s = np.where(restart, self.P[0] + self.r / c, s)
-            y = np.where(restart, 0.0, y)
+        n_out, yy, s = self._n_out, self._yy, s0  # yy is y * y, from _gate_test
+        restart = False
+        for i, v in enumerate(d2):  # scalar work: usually one or two of the K channels are gated
+            if v > g2:
+                n_out[i] += 1
+                s[i] = yy[i] / g2
+                restart = restart or n_out[i] >= self.gate_reset
+            else:
+                n_out[i] = 0
+        if restart:  # a real jump, not an outlier: start again at the measurement
+            which = np.array([n >= self.gate_reset for n in n_out])
+            self._restart(which, m, c)
+            s = np.where(which, self.P[0] + self.r / c, s)
+            y = np.where(which, 0.0, y)
         self._apply(y, s)
 
     def _update(self, m: FloatArray, c: FloatArray) -> None:
         """Update every channel (values finite, confidences > 0), gating as configured."""
         y = self._innovation(m)
         s0 = self.P[0] + self.r / c
-        d2 = y * y / s0
-        if d2.max() > self._g2:
+        _, d2 = self._gate_test(y, s0)
+        if self._d2.max() > self._g2:
             self._gated(m, c, y, s0, d2)
         else:
             self._apply(y, s0)
@@ -314,11 +380,11 @@ class TelearmFilter(Filter):
         cc = np.where(ok, c, 1.0)
         z = np.where(ok, m, 0.0)
         if upd.any():
-            keep_x, keep_p, keep_n = self.x.copy(), self.P.copy(), self._n_out.copy()
+            keep_x, keep_p, keep_n = self.x.copy(), self.P.copy(), list(self._n_out)
             self._update(z, cc)
             self.x[...] = np.where(upd, self.x, keep_x)
             self.P[...] = np.where(upd, self.P, keep_p)
-            self._n_out = np.where(upd, self._n_out, keep_n)
+            self._n_out = [a if u else b for a, b, u in zip(self._n_out, keep_n, upd.tolist(), strict=True)]
         self._last = np.where(ok, t, np.maximum(self._last, self._t_all))
         stale = ~ok & self.seen & (t - self._last > self.max_gap)
         if stale.any():
@@ -335,4 +401,5 @@ class TelearmFilter(Filter):
         self.P[0, which] = self.r / c[which]
         self.P[1, which] = 0.0
         self.P[2, which] = self.p0_rate if self.model == "cv" else 0.0
-        self._n_out[which] = 0
+        for i in np.flatnonzero(which).tolist():
+            self._n_out[i] = 0
