@@ -1,6 +1,7 @@
 """The fair filter comparison: every filter tuned by the same search on TRAIN data, reported on TEST data.
 
-    .venv/bin/python bench/filters.py [--json out.json] [--budget 24] [--jobs 2] [--vectorizer paper]
+    .venv/bin/python bench/filters.py [--json out.json] [--budget 64] [--jobs 2] [--vectorizer paper]
+    .venv/bin/python bench/filters.py --cost 3     # only the per-step cost of each filter, 3 runs
 
 Protocol (the numbers printed are only what this script measured in this run):
 
@@ -78,6 +79,7 @@ from telearm.evaluation.runner import SPLITS
 from telearm.evaluation.scenarios import make_scenario
 from telearm.filters import make_filter
 from telearm.filters.holt import HoltJointSmoother
+from telearm.filters.telearm import TelearmFilter
 from telearm.skeleton import SkeletonSequence, usable
 from telearm.vectorize import VECTORIZERS, make_vectorizer
 
@@ -144,6 +146,7 @@ SPACES: dict[str, dict[str, tuple[Any, ...]]] = {
         "q": ("log", 1.0, 1e5),  # deg^2/s^3 (cv) or deg^2/s (cp): one range covers both
         "r": ("log", 1.0, 3000.0),
         "gate": ("opt_lin", 2.0, 5.0),
+        "gate_reset": ("int", 1, 10),  # gated frames in a row before a restart: how fast a real jump is followed
         "lead": ("lin", 0.0, 0.1),
     },
     "holt-joints": {  # the SDK's smoothing on joint positions (radii in metres), then the VA, no angle filter
@@ -354,11 +357,20 @@ def search(
     return sorted(samples, key=lambda s: s["objective"])
 
 
+def meaningful(name: str, p: dict[str, Any]) -> dict[str, Any]:
+    """``p`` without parameters that do nothing at that point of the space (``telearm``'s lead extrapolates a
+    rate, which the constant-position model has not; the filter refuses the combination)."""
+    if name == "telearm" and p.get("model", TelearmFilter().model) == "cp":
+        return {k: v for k, v in p.items() if k != "lead"}
+    return p
+
+
 def tune(task: tuple[str, str, int]) -> dict[str, Any]:
     """Random search on TRAIN (same budget and seed for every filter), refined around the best, then TEST."""
     dataset, name, budget = task
 
     def evaluate(p: dict[str, Any]) -> dict[str, Any]:
+        p = meaningful(name, p)
         try:
             m = score(CASES[dataset]["train"], name, p)
         except ValueError as e:  # a point outside a filter's valid range: count it, report it
@@ -372,14 +384,14 @@ def tune(task: tuple[str, str, int]) -> dict[str, Any]:
             "test": test, "samples": samples}  # fmt: skip
 
 
-#: The data sets one-for-all parameter sets are chosen on: DHP19, real human motion with an exact truth and the
-#: realistic kinect-v1 noise. Reported on every set, chosen on that one: the Fig. 6 sweep's ``paper`` noise is
-#: calibrated to the paper's raw score and far noisier than a real Kinect; MSR's reference is the raw angles'
-#: own 2 Hz low-pass, which rewards a 2 Hz low-pass by construction; KERAAL is one 197-frame recording whose
-#: Kinect and Vicon angles differ by tens of degrees for whole seconds, so a set chosen on it is rewarded for
-#: drifting toward Vicon (a Holt joint set chosen on DHP19+KERAAL moved right.alpha 22 deg off the raw angle
-#: during a still second of the demo recording, toward Vicon's value).
-JOINT_SETS = ("dhp19",)
+#: The data sets one-for-all parameter sets are chosen on: DHP19 (real human motion from Vicon with the realistic
+#: kinect-v1 noise model, an exact truth) and KERAAL (a real Kinect v2 against Vicon functional joint centres,
+#: defined angles only: the only real sensor error here). Reported on every set, chosen on these: the Fig. 6
+#: sweep's ``paper`` noise is calibrated to the paper's raw score and far noisier than a real Kinect; MSR's
+#: reference is the raw angles' own 2 Hz low-pass, which rewards a 2 Hz low-pass by construction. (KERAAL was
+#: left out while its truth was built from target-to-target stand-ins, tens of degrees off the Kinect for whole
+#: seconds: a Holt joint set chosen on it then drifted toward Vicon's biased value on the demo recording.)
+JOINT_SETS = ("dhp19", "keraal")
 
 
 def tune_joint(name: str, budget: int) -> dict[str, Any]:
@@ -389,6 +401,7 @@ def tune_joint(name: str, budget: int) -> dict[str, Any]:
     ref = {d: score(CASES[d]["train"], "none", {})["objective"] for d in JOINT_SETS}
 
     def evaluate(p: dict[str, Any]) -> dict[str, Any]:
+        p = meaningful(name, p)
         per = {d: score(CASES[d]["train"], name, p)["objective"] / ref[d] for d in JOINT_SETS}
         return {"params": p, "relative_objective": per, "objective": float(np.mean(list(per.values())))}
 
@@ -540,13 +553,19 @@ def _fmt_params(p: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", type=Path, help="write every number to this JSON file")
-    ap.add_argument("--budget", type=int, default=24, help="random points per filter (plus its defaults)")
+    ap.add_argument("--budget", type=int, default=64, help="random points per filter (plus its defaults)")
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--vectorizer", default="paper", choices=sorted(VECTORIZERS),
                     help="what computes the filters' input angles and confidences (references never change)")
     ap.add_argument("--vectorizer-param", action="append", default=[], metavar="K=V",
                     help="a field of that vectorizer, e.g. geometric_floor=0.1; repeatable")
+    ap.add_argument("--cost", type=int, metavar="RUNS", help="only the per-step cost of each filter, RUNS times")
     args = ap.parse_args(argv)
+    if args.cost:
+        costs = cost_only(args.cost)
+        if args.json:
+            args.json.write_text(json.dumps({"us_per_step_defaults": costs}, indent=1))
+        return 0
     INPUT.update(vectorizer=args.vectorizer, params=dict(_kv(p) for p in args.vectorizer_param))
     t0 = time.perf_counter()
     CASES.update(build_data())
@@ -662,18 +681,40 @@ def default_results() -> dict[str, dict[str, float]]:
 
 
 def default_cost() -> float:
-    """Microseconds per 8-channel step of the default filter with its shipped parameters, stepping the fig6
-    TEST seed 100 input as a live loop does."""
+    """Microseconds per 8-channel step of the default filter with its shipped parameters (``step_cost``)."""
+    return step_cost(*DEFAULT)
+
+
+def step_cost(name: str, params: dict[str, Any], repeat: int = 3) -> float:
+    """Microseconds per 8-channel step of a filter, stepping the fig6 TEST seed 100 input (jittered clock) as a
+    live loop does, best of ``repeat`` runs over its 800 frames."""
     raw = CASES["fig6"]["test"][0].raw
     rows = [(float(raw.timestamps[i]), raw.values[i].copy(), raw.confidence[i].copy()) for i in range(len(raw))]
-    f = make_filter(DEFAULT[0], **DEFAULT[1])
+    f = make_filter(name, **params)
 
     def loop() -> None:
         f.reset()
         for ti, vi, ci in rows:
             f.step(ti, vi, ci)
 
-    return 1e6 * _best_time(loop) / len(rows)
+    return 1e6 * _best_time(loop, repeat) / len(rows)
+
+
+def cost_only(runs: int) -> dict[str, list[float]]:
+    """``--cost``: the step loop of every causal filter at its defaults, ``runs`` times in turn (each best of 5),
+    with each one's ratio to ``kalman`` in the same run: the comparison that survives a noisy machine."""
+    CASES["fig6"] = {"test": fig6_cases(SPLITS["test"][:1])}
+    names = ("none", "paper-lkf", "one-euro", "holt", "kalman", "telearm")
+    out: dict[str, list[float]] = {n: [] for n in names}
+    for _ in range(runs):
+        for n in names:
+            out[n].append(step_cost(n, {}, repeat=5))
+    print("us per 8-channel step at defaults (fig6 TEST seed 100), per run; ratio to kalman in the same run")
+    for n in names:
+        ratios = [v / k for v, k in zip(out[n], out["kalman"], strict=True)]
+        times = "  ".join(f"{v:6.1f}" for v in out[n])
+        print(f"  {n:10} {times}   x" + " x".join(f"{r:.2f}" for r in ratios))
+    return out
 
 
 def check_goals(results: dict[tuple[str, str], dict[str, Any]], dflt: dict[str, dict[str, float]],

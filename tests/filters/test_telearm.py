@@ -24,7 +24,7 @@ def test_tracks_a_ramp_with_at_most_one_frame_of_lag() -> None:
     """CV model: once the rate is learned a ramp is followed with no steady-state lag (< 1 frame)."""
     t = np.arange(300) / 30.0
     z = 15.0 + 15.0 * t  # 0.5 degree a frame, inside (0, 180) all along
-    out = _run(TelearmFilter(q=100.0, r=4.0), t, z)[:, 0]
+    out = _run(TelearmFilter(q=100.0, r=4.0, model="cv"), t, z)[:, 0]
     err = z[100:] - out[100:]
     lag_frames = np.abs(err).max() / 0.5  # degrees of error / degrees per frame
     assert lag_frames <= 1.0
@@ -129,15 +129,15 @@ def test_fold_innovation_picks_the_nearest_unfolding(p: float) -> None:
 
 def test_sweep_through_180_and_back_down_to_0_stays_on_track() -> None:
     """A triangle 0 -> 180 -> 0 at 0.9 deg/frame (the paper's Fig. 6 command), noisy and folded as the VA
-    folds it. The fold-aware filter keeps its error near the folds small; the same filter without the fold
-    (fold_angles=False) cuts the corners."""
+    folds it. The fold-aware CV filter keeps its error near the folds small; the same filter without the fold
+    (fold_angles=False) cuts the corners. (The CP model never predicts beyond a fold, so there both agree.)"""
     rng = np.random.default_rng(4)
     n = 800
     t = np.arange(n) / 30.0
     truth = 180.0 * (1.0 - np.abs(2.0 * np.mod(np.arange(n) / 400.0, 1.0) - 1.0))
     z = fold(truth + rng.normal(0.0, 4.0, n))
-    aware = _run(TelearmFilter(q=10.0, r=16.0), t, z)[:, 0]
-    naive = _run(TelearmFilter(q=10.0, r=16.0, fold_angles=False), t, z)[:, 0]
+    aware = _run(TelearmFilter(q=10.0, r=16.0, model="cv"), t, z)[:, 0]
+    naive = _run(TelearmFilter(q=10.0, r=16.0, model="cv", fold_angles=False), t, z)[:, 0]
     assert np.all((aware >= 0.0) & (aware <= 180.0))
     near = (truth < 15.0) | (truth > 165.0)
     near[:50] = False
@@ -163,7 +163,7 @@ def test_multichannel_equals_per_channel() -> None:
     c[0] = 1.0
     z = np.where(c > 0, z, np.nan)
     z[100, 2] = 5.0  # an outlier on one channel only
-    params = {"q": 500.0, "r": 9.0, "gate": 3.0, "lead": 0.05}
+    params = {"q": 500.0, "r": 9.0, "gate": 3.0, "lead": 0.05, "model": "cv"}
     together = _run(TelearmFilter(**params), t, z, c)
     for j in range(k):
         alone = _run(TelearmFilter(**params), t, z[:, j], c[:, j])[:, 0]
@@ -225,16 +225,18 @@ def test_steady_state_gain_matches_the_full_filter(gate: float | None) -> None:
 def test_constant_position_model_smooths_without_overshoot_and_lags_ramps() -> None:
     t = np.arange(300) / 30.0
     step = np.where(t < 5.0, 40.0, 120.0)
-    cv = _run(TelearmFilter(q=9000.0, r=18.0), t, step)[:, 0]
+    cv = _run(TelearmFilter(q=9000.0, r=18.0, model="cv", gate=None), t, step)[:, 0]
     cp = _run(TelearmFilter(model="cp", q=100.0, r=18.0), t, step)[:, 0]
     assert cv.max() > 121.0  # the CV model overshoots a step
     assert cp.max() <= 120.0 + 1e-9 and cp[-1] == pytest.approx(120.0, abs=1e-6)  # cp never does
     ramp = 10.0 + 15.0 * t  # inside (0, 180): no fold
-    lag_cv = ramp[200:] - _run(TelearmFilter(q=9000.0, r=18.0), t, ramp)[200:, 0]
+    lag_cv = ramp[200:] - _run(TelearmFilter(q=9000.0, r=18.0, model="cv"), t, ramp)[200:, 0]
     lag_cp = ramp[200:] - _run(TelearmFilter(model="cp", q=100.0, r=18.0), t, ramp)[200:, 0]
     assert np.max(np.abs(lag_cv)) < 1e-6 and np.min(lag_cp) > 0.5  # cv follows a ramp exactly, cp trails
     with pytest.raises(ValueError, match="model must be"):
         TelearmFilter(model="ca")
+    with pytest.raises(ValueError, match="lead needs model='cv'"):
+        TelearmFilter(model="cp", lead=0.05)
 
 
 def _disturbed_stream() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -282,6 +284,8 @@ def test_outputs_equal_the_unoptimised_implementation(
     """The hot path's buffers and scalar gate bookkeeping change no output: per-channel sums (plain and
     frame-weighted, NaN counted as -1) recorded from the implementation before they were introduced."""
     t, z, c = _disturbed_stream()
-    out = np.nan_to_num(_run(TelearmFilter(**params), t, z, c), nan=-1.0)  # type: ignore[arg-type]
+    # recorded with the defaults of that time, given explicitly so that new defaults leave the check intact
+    old_defaults: dict[str, object] = {"q": 40000.0, "r": 140.0, "model": "cv", "gate": 3.6, "gate_reset": 8}
+    out = np.nan_to_num(_run(TelearmFilter(**{**old_defaults, **params}), t, z, c), nan=-1.0)  # type: ignore[arg-type]
     assert np.allclose(out.sum(0), sums, rtol=0.0, atol=1e-6)
     assert np.allclose((out * np.arange(len(t))[:, None]).sum(0), weighted, rtol=0.0, atol=1e-4)

@@ -1,4 +1,5 @@
-"""telearm's default angle filter: a fold-aware, confidence-weighted, outlier-robust CV Kalman with a lead.
+"""telearm's default angle filter: a fold-aware, confidence-weighted, outlier-robust Kalman (constant position by
+default, constant velocity with a lead as an option).
 
 Why each piece is there (the measurements are in docs/filters.md, "telearm (the default)", from
 ``bench/filters.py``):
@@ -17,8 +18,9 @@ Why each piece is there (the measurements are in docs/filters.md, "telearm (the 
 * **Model.** Constant velocity per channel, continuous white-acceleration noise ``q`` (deg^2/s^3) discretised
   exactly for the step dt (Bar-Shalom, Li & Kirubarajan 2001, section 6.2.2), like ``kalman``: it tracks a
   ramp with no steady-state lag, which a low-pass (One Euro, the paper's LKF) cannot.
-* **Or constant position** (``model="cp"``): a random walk, ``theta' = theta``, ``P00' = P00 + q dt``
-  (``q`` in deg^2/s): a first-order smoother, with a ramp lag the CV model has not, and no overshoot.
+* **Or constant position** (``model="cp"``, the default): a random walk, ``theta' = theta``,
+  ``P00' = P00 + q dt`` (``q`` in deg^2/s): a first-order smoother, with a ramp lag the CV model has not, and
+  no overshoot (a convex blend of prediction and measurement). ``lead`` does nothing there (no rate).
 * **Confidence.** ``R = r / confidence``: an inferred sample (0.5) counts half; confidence 0 is not taken in.
 * **Outliers** (opt-in, ``gate``). Kinect skeletons have gross errors (a joint snapping elsewhere). If the
   normalised innovation ``|y| / sqrt(S)`` exceeds ``gate`` the sample's R is inflated so that it sits
@@ -59,7 +61,7 @@ def fold(theta: FloatArray) -> FloatArray:
 
 
 class TelearmFilter(Filter):
-    """Fold-aware CV Kalman over K angle channels (degrees, seconds); see the module docstring."""
+    """Fold-aware Kalman (CP or CV) over K angle channels (degrees, seconds); see the module docstring."""
 
     name = "telearm"
     #: Relative change of P between two plain frames below which the gain is frozen: outputs stay within ~1e-8
@@ -68,23 +70,25 @@ class TelearmFilter(Filter):
 
     def __init__(
         self,
-        q: float = 40000.0,
-        r: float = 140.0,
-        model: str = "cv",
-        gate: float | None = 3.6,
-        gate_reset: int = 8,
+        q: float = 14000.0,
+        r: float = 860.0,
+        model: str = "cp",
+        gate: float | None = 2.2,
+        gate_reset: int = 4,
         lead: float = 0.0,
         fold_angles: bool = True,
         max_gap: float = 0.5,
         p0_rate: float = 1.0e4,
         steady_state: bool = True,
     ) -> None:
-        """Defaults: ``q``, ``r``, ``model`` and ``gate`` are the one set ``bench/filters.py`` finds on DHP19's
-        TRAIN part (real arm motion from Vicon with the kinect-v1 noise model, an exact truth), rounded; the
-        bench says why the other data sets are reported on but not chosen on (``JOINT_SETS``) and what these
-        give on every TEST part (docs/filters.md). ``gate`` 3.6 standard deviations: bounded influence for
-        the Kinect's gross errors, rarely touching a good sample.
-        ``lead`` is 0: latency is a property of the sensor, set it per sensor (the bench tunes it).
+        """Defaults: ``model``, ``q``, ``r``, ``gate`` and ``gate_reset`` are the one set ``bench/filters.py``
+        finds on the TRAIN parts of DHP19 (real arm motion from Vicon with the kinect-v1 noise model, an exact
+        truth) and KERAAL (a real Kinect v2 against Vicon) together, rounded; the bench says why the other data
+        sets are reported on but not chosen on (``JOINT_SETS``) and what these give on every TEST part
+        (docs/filters.md). The gate at 2.2 standard deviations bounds the influence of the Kinect's gross
+        errors; ``gate_reset`` 4 gated frames in a row restart the channel at the measurement, so a real jump
+        (an angle flipping from near 180 to near 0 as its projection passes through zero) costs 4 frames.
+        ``lead`` is 0: latency is a property of the sensor, set it per sensor (the bench tunes it; CV only).
         ``max_gap`` 0.5 s: 15 Kinect frames, longer than tracking blips, shorter than a real loss.
         ``p0_rate`` (100 deg/s)^2 is a loose prior on a new channel's rate.
         ``steady_state`` freezes the converged gain (see the module docstring); False recomputes it every frame.
@@ -103,6 +107,8 @@ class TelearmFilter(Filter):
         self.gate = None if gate is None else float(gate)
         self._g2 = np.inf if gate is None else float(gate) ** 2
         self.gate_reset = int(gate_reset)
+        if lead != 0.0 and model == "cp":
+            raise ValueError("lead needs model='cv': a constant-position model has no rate to extrapolate")
         self.lead = float(lead)
         self.fold_angles = bool(fold_angles)
         self.max_gap = float(max_gap)
