@@ -14,10 +14,13 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from telearm.evaluation.smoothing import label
+
 #: Metrics shown in terminal tables (every metric is in the JSON).
 TABLE_KEYS = (
     "paper_l1", "paper_area", "paper_overlap", "strict_accuracy", "mae_deg", "rmse_deg",
-    "lag_xcorr_frames", "lag_ramp_frames", "jitter_deg", "jitter_residual_deg", "overshoot_mean_deg", "n_nan",
+    "lag_xcorr_frames", "lag_ramp_frames", "jitter_deg", "jitter_residual_deg", "overshoot_mean_deg",
+    "excursion_max_deg", "n_nan",
 )  # fmt: skip
 
 
@@ -70,21 +73,34 @@ def _write_json(path: str | None, data: Any) -> None:
         _progress(f"wrote {path}")
 
 
+def _smoothing(a: argparse.Namespace) -> dict[str, Any]:
+    """The evaluated smoothing from ``--filter``/``--param``/``--joint-filter``/``--joint-param``: the paper's
+    LKF unless told otherwise; ``--joint-filter`` given alone runs no angle filter after it (as in the CLI)."""
+    joint = getattr(a, "joint_filter", None) or "none"
+    name = a.filter if a.filter is not None else ("none" if joint != "none" else "paper-lkf")
+    return {
+        "filter_name": name,
+        "params": parse_params(a.param),
+        "joint_filter": joint,
+        "joint_params": parse_params(getattr(a, "joint_param", None)),
+    }
+
+
 def _cmd_scenario(a: argparse.Namespace) -> int:
     from telearm.evaluation.runner import evaluate
 
     seeds = [a.seed] if a.seed is not None else None
     t0 = time.time()
+    sm = _smoothing(a)
     res = evaluate(
-        a.filter,
-        parse_params(a.param),
-        a.name,
+        scenario=a.name,
         noise=a.noise,
         seeds=seeds,
         split=a.split,
         timing_jitter=a.timing_jitter,
+        **sm,
     )
-    rows = {"raw": res["raw"]["overall"], a.filter: res["filtered"]["overall"]}
+    rows = {"raw": res["raw"]["overall"], label(sm["filter_name"], sm["joint_filter"]): res["filtered"]["overall"]}
     print(f"scenario {a.name}, noise {a.noise}, seeds {res['seeds']}, channels {', '.join(res['primary'])}")
     print(format_table(rows))
     _progress(f"done in {time.time() - t0:.1f} s")
@@ -95,7 +111,8 @@ def _cmd_scenario(a: argparse.Namespace) -> int:
 def _cmd_pair(a: argparse.Namespace) -> int:
     from telearm.evaluation.groundtruth import evaluate_pair
 
-    res = evaluate_pair(a.kinect, a.mocap, a.filter, parse_params(a.param), progress=_progress)
+    sm = _smoothing(a)
+    res = evaluate_pair(a.kinect, a.mocap, progress=_progress, **sm)
     print(
         f"alignment: lag {res['alignment']['lag_frames']:.2f} frames, peak correlation "
         f"{res['alignment']['peak']:.3f}"
@@ -105,7 +122,8 @@ def _cmd_pair(a: argparse.Namespace) -> int:
     defined = ", ".join(f"{c} {v:.0%}" for c, v in res["defined_fraction"].items())
     print(f"frames scored (angle defined in the mocap): {defined}")
     for kind in ("raw", "filtered"):
-        print(f"\n{kind} ({a.filter if kind == 'filtered' else 'VA'}) vs mocap")
+        name = label(sm["filter_name"], sm["joint_filter"]) if kind == "filtered" else "VA"
+        print(f"\n{kind} ({name}) vs mocap")
         print(format_table(res[kind]["channels"]))
     _write_json(a.json, res)
     return 0
@@ -114,7 +132,7 @@ def _cmd_pair(a: argparse.Namespace) -> int:
 def _cmd_file(a: argparse.Namespace) -> int:
     from telearm.evaluation.groundtruth import evaluate_file
 
-    res = evaluate_file(a.input, a.filter, parse_params(a.param), cutoff_hz=a.cutoff)
+    res = evaluate_file(a.input, cutoff_hz=a.cutoff, **_smoothing(a))
     print(f"{a.input}: {res['frames']} frames, reference: zero-phase Butterworth, cutoff {a.cutoff} Hz")
     print(
         format_table(
@@ -158,15 +176,26 @@ def _cmd_readings(a: argparse.Namespace) -> int:
 def _cmd_report(a: argparse.Namespace) -> int:
     from telearm.evaluation.report import write_report
 
-    path = write_report(a.out, progress=_progress, filter_name=a.filter, params=parse_params(a.param))
+    name = a.filter or "paper-lkf"
+    path = write_report(a.out, progress=_progress, filter_name=name, params=parse_params(a.param))
     print(f"wrote {path}")
     return 0
 
 
 def _filter_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--filter", default="paper-lkf", help="filter name (telearm.filters.FILTERS)")
+    p.add_argument("--filter", default=None, help="filter name (telearm.filters.FILTERS; default paper-lkf)")
     p.add_argument("--param", action="append", metavar="K=V", help="filter parameter, repeatable")
     p.add_argument("--json", metavar="OUT", help="write the full result as JSON")
+
+
+def _joint_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--joint-filter",
+        metavar="NAME[:PRESET]",
+        help="smooth the joints before the VA, as the Kinect SDK does: holt[:PRESET]; given alone, no angle "
+        "filter runs after it (add --filter for both)",
+    )
+    p.add_argument("--joint-param", action="append", metavar="K=V", help="joint smoother parameter, repeatable")
 
 
 def register(subparsers: Any) -> None:
@@ -181,18 +210,21 @@ def register(subparsers: Any) -> None:
     sc.add_argument("--seed", type=int, help="one seed (default: the --split's seeds)")
     sc.add_argument("--split", default="test", choices=("train", "test"))
     sc.add_argument("--timing-jitter", type=float, default=0.0, help="std of the sample instants, s")
+    _joint_args(sc)
     sc.set_defaults(func=_cmd_scenario)
 
     pr = sub.add_parser("pair", help="a Kinect recording against its mocap ground truth (KERAAL)")
     pr.add_argument("--kinect", required=True)
     pr.add_argument("--mocap", required=True)
     _filter_args(pr)
+    _joint_args(pr)
     pr.set_defaults(func=_cmd_pair)
 
     fl = sub.add_parser("file", help="a recording without ground truth: jitter and lag vs a zero-phase reference")
     fl.add_argument("--input", required=True)
     fl.add_argument("--cutoff", type=float, default=2.0, help="reference low-pass cutoff, Hz")
     _filter_args(fl)
+    _joint_args(fl)
     fl.set_defaults(func=_cmd_file)
 
     rd = sub.add_parser("readings", help="every reading of the paper's accuracy: raw, LKF, ideal 15-frame lag")

@@ -41,7 +41,7 @@ from scipy.spatial.transform import Rotation
 from telearm.angles import PAPER_CHANNELS, AngleSequence
 from telearm.evaluation.metrics import jitter_residual, lag_xcorr, metrics
 from telearm.evaluation.noise import KinectNoise, preset
-from telearm.filters import make_filter
+from telearm.evaluation.smoothing import smoothed
 from telearm.skeleton import CANONICAL, CANONICAL_JOINTS, SkeletonSequence, to_canonical
 from telearm.vectorize import make_vectorizer
 from telearm.vectorize.paper import PaperVectorizer
@@ -253,6 +253,8 @@ def evaluate_pair(
     progress: Callable[[str], None] | None = None,
     kinect: SkeletonSequence | None = None,
     split: str = "all",
+    joint_filter: str = "none",
+    joint_params: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """A sensor recording (Kinect v2 or BlazePose) scored against the KERAAL Vicon, raw VA and filtered.
 
@@ -264,8 +266,9 @@ def evaluate_pair(
     truth, info = keraal_truth(sensor, mocap_path)
     if progress:
         progress(f"read {len(sensor)} sensor frames and {info['mocap_frames']} mocap frames")
-    raw = make_vectorizer("paper").sequence(sensor)
-    filtered = make_filter(filter_name, **dict(params or {})).run(raw)
+    va = make_vectorizer("paper")
+    raw = va.sequence(sensor)
+    filtered = smoothed(sensor, raw, va, filter_name, params, joint_filter, joint_params)
     dt = np.diff(sensor.timestamps)
     fps = float(1.0 / np.median(dt)) if dt.size and np.median(dt) > 0 else 30.0
     lo, hi = KERAAL_SPLITS[split]
@@ -280,6 +283,8 @@ def evaluate_pair(
         **info,
         "filter": filter_name,
         "params": dict(params or {}),
+        "joint_filter": joint_filter,
+        "joint_params": dict(joint_params or {}),
         "raw": {"channels": _score_channels(raw, truth, fps)},
         "filtered": {"channels": _score_channels(filtered, truth, fps)},
         "series": {"truth": truth, "raw": raw.values, "filtered": filtered.values, "channels": raw.channels},
@@ -328,6 +333,8 @@ def evaluate_mocap_noise(
     params: Mapping[str, Any] | None = None,
     noise: str | KinectNoise = "paper",
     seed: int = 0,
+    joint_filter: str = "none",
+    joint_params: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """DHP19 motion: exact angles from the mocap, the Kinect noise model on the positions, raw and filtered."""
     from telearm.formats import read_dhp19
@@ -338,7 +345,7 @@ def evaluate_mocap_noise(
     va = make_vectorizer("paper")
     truth = va.sequence(clean).values
     raw = va.sequence(noisy)
-    filtered = make_filter(filter_name, **dict(params or {})).run(raw)
+    filtered = smoothed(noisy, raw, va, filter_name, params, joint_filter, joint_params)
     return {
         "file": str(path),
         "frames": len(clean),
@@ -371,16 +378,19 @@ def evaluate_file(
     params: Mapping[str, Any] | None = None,
     cutoff_hz: float = 2.0,
     seq: SkeletonSequence | None = None,
+    joint_filter: str = "none",
+    joint_params: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """A recording without truth: jitter of raw and filtered, and the filter's lag, against the reference."""
     from telearm.formats import read_skeletons
 
     s = seq if seq is not None else read_skeletons(path)
-    raw = make_vectorizer("paper").sequence(s)
+    va = make_vectorizer("paper")
+    raw = va.sequence(s)
     dt = np.diff(s.timestamps)
     fps = float(1.0 / np.median(dt[dt > 0])) if np.any(dt > 0) else 30.0
     ref = zero_phase_reference(raw.values, fps, cutoff_hz)
-    filtered = make_filter(filter_name, **dict(params or {})).run(raw)
+    filtered = smoothed(s, raw, va, filter_name, params, joint_filter, joint_params)
     channels = {}
     for k, c in enumerate(raw.channels):
         m = metrics(filtered.values[:, k], ref[:, k], fps=fps, max_lag=int(fps))

@@ -20,7 +20,7 @@ from telearm.angles import AngleSequence
 from telearm.evaluation.metrics import metrics
 from telearm.evaluation.noise import KinectNoise, preset
 from telearm.evaluation.scenarios import FPS, Scenario, make_scenario
-from telearm.filters import make_filter
+from telearm.evaluation.smoothing import smoothed
 from telearm.vectorize import make_vectorizer
 
 #: Seeds per split (train: calibration and tuning; test: reporting only).
@@ -44,13 +44,16 @@ def run_scenario(
     seed: int = 0,
     timing_jitter: float = 0.0,
     vectorizer: str = "paper",
+    joint_filter: str = "none",
+    joint_params: Mapping[str, Any] | None = None,
 ) -> Run:
-    """Scenario ``name`` with noise (seeded by ``seed``), vectorised, then filtered."""
+    """Scenario ``name`` with noise (seeded by ``seed``), vectorised, then smoothed (``smoothing.smoothed``)."""
     sc = make_scenario(name, seed=seed, timing_jitter=timing_jitter)
     model = preset(noise) if isinstance(noise, str) else noise
     noisy = model.apply(sc.skeleton, np.random.default_rng([seed, 7]))
-    raw = make_vectorizer(vectorizer).sequence(noisy)
-    filtered = make_filter(filter_name, **dict(params or {})).run(raw)
+    va = make_vectorizer(vectorizer)
+    raw = va.sequence(noisy)
+    filtered = smoothed(noisy, raw, va, filter_name, params, joint_filter, joint_params)
     return Run(sc, raw, filtered)
 
 
@@ -85,8 +88,11 @@ def evaluate(
     seeds: Iterable[int] | None = None,
     split: str = "test",
     timing_jitter: float = 0.0,
+    joint_filter: str = "none",
+    joint_params: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Metrics of ``filter_name`` and of the raw VA on ``scenario``, per channel and overall.
+    """Metrics of ``filter_name`` (after ``joint_filter`` on the joints, if any) and of the raw VA on
+    ``scenario``, per channel and overall.
 
     Returns ``{"raw": {"overall": {...}, "channels": {...}}, "filtered": {...}, "seeds": [...], ...}``;
     ``overall`` averages the scenario's primary channels over all seeds.
@@ -95,7 +101,8 @@ def evaluate(
     per: dict[str, dict[str, list[dict[str, float]]]] = {"raw": {}, "filtered": {}}
     primary: tuple[str, ...] = ()
     for s in seed_list:
-        run = run_scenario(scenario, filter_name, params, noise, s, timing_jitter)
+        run = run_scenario(scenario, filter_name, params, noise, s, timing_jitter,
+                           joint_filter=joint_filter, joint_params=joint_params)  # fmt: skip
         primary = run.scenario.primary
         for kind, est in (("raw", run.raw), ("filtered", run.filtered)):
             for ch, m in score(est, run.scenario.truth).items():
@@ -104,6 +111,8 @@ def evaluate(
         "scenario": scenario,
         "filter": filter_name,
         "params": dict(params or {}),
+        "joint_filter": joint_filter,
+        "joint_params": dict(joint_params or {}),
         "noise": noise if isinstance(noise, str) else noise.as_dict(),
         "seeds": list(seed_list),
         "primary": list(primary),
