@@ -144,6 +144,9 @@ def test_sweep_through_180_and_back_down_to_0_stays_on_track() -> None:
     err_aware = np.mean(np.abs(aware - truth)[near])
     err_naive = np.mean(np.abs(naive - truth)[near])
     assert err_aware < 0.5 * err_naive  # measured: 1.4 vs 3.7 degrees
+    cp_aware = _run(TelearmFilter(q=10.0, r=16.0, model="cp"), t, z)[:, 0]
+    cp_naive = _run(TelearmFilter(q=10.0, r=16.0, model="cp", fold_angles=False), t, z)[:, 0]
+    np.testing.assert_allclose(cp_aware, cp_naive, atol=1e-9)  # a CP prediction never leaves [0, 180]
 
 
 def test_output_always_in_range_with_fold() -> None:
