@@ -36,7 +36,9 @@ predicts both. On K = 8 channels numpy's per-call overhead is the cost, so the c
 measured, gated or not) is 27 ufunc calls, the matmul included, on (K,) rows into preallocated buffers (a
 call that allocates or broadcasts costs about twice as much), with no reductions, masks or ``np.where``; the
 gate's per-channel decisions and counters are plain Python over K floats (``_gate_test``, ``_gated``). The
-arithmetic is the same, operation for operation, as the straightforward vectorised form: bit-identical output.
+constant-position model skips what is zero there (the rate, P01 and P11: predict is ``P00 += q dt``, the
+update touches theta and P00 only), about 14 calls a frame. The arithmetic is the same, operation for
+operation, as the straightforward vectorised form: bit-identical output.
 **Steady state.** With a fixed frame interval and fixed confidences the covariance does not depend on the
 data: the Riccati recursion converges to a fixed P and a fixed gain. Once P stops changing (relative change
 at most ``STEADY_RTOL`` between two such frames) the filter keeps that gain and skips the covariance algebra
@@ -158,7 +160,7 @@ class TelearmFilter(Filter):
         self._all_seen = False
         self._last = np.full(k, -np.inf)  # time of each channel's last measurement
         self._n_out = [0] * k  # consecutive gated samples per channel (a list: the gate's logic is scalar)
-        self._gain = np.empty((2, k))
+        self._gain = np.zeros((2, k))  # the CP model never writes the rate's gain: it stays 0
         self._g0, self._g1 = self._gain[0], self._gain[1]
         self._any_out = False
         self._t_all = -np.inf  # last time every channel was measured (the fast path's _last)
@@ -191,6 +193,9 @@ class TelearmFilter(Filter):
         self._dt = dt
 
     def _predict(self) -> None:
+        if self.model == "cp":  # M is the identity there: only P00 grows (the rate and its covariance stay 0)
+            _add(self._p00, self._QF[2], self._p00)
+            return
         _matmul(self._M, self._Z, self._zbuf)
         _add(self._zbuf, self._QF, self._Z)
 
@@ -339,6 +344,11 @@ class TelearmFilter(Filter):
         _allocate)."""
         x0, x1, p00, p01, p11 = self._x0, self._x1, self._p00, self._p01, self._p11
         g0, g1, b, k1p01 = self._g0, self._g1, self._b1, self._b2
+        if self.model == "cp":  # rate, P01 and P11 are 0: their updates would add zeros
+            _div(p00, s, g0)
+            _add(x0, _mul(g0, y, b), x0)
+            _sub(p00, _mul(g0, p00, b), p00)
+            return
         _div(p00, s, g0)
         _div(p01, s, g1)
         _add(x0, _mul(g0, y, b), x0)
