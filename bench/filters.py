@@ -22,6 +22,9 @@ Protocol (the numbers printed are only what this script measured in this run):
     joint centres from the targets' poses, aligned on hand height, only the frames where an angle is defined).
     Split in time: TRAIN = the first half of the frames, TEST = the second half. Causal filters run over the
     whole recording (the first half is their warm-up), only the second half is scored.
+  - ``keraal-bp``: the same KERAAL take seen by BlazePose (MediaPipe, a webcam pose estimator) against the
+    same Vicon truth, the same split. Its z is not metric (docs/formats.md): Alpha, Gamma and Delta carry
+    that error, which no filter removes; what differs between filters is still measured on identical input.
   - ``msr``: real Kinect v1 (MSR Action3D, 15 frames/s, ``confidence="tracked"``) against a zero-phase
     Butterworth reference of the raw angles themselves (2 Hz, ``groundtruth.zero_phase_reference``): no truth,
     so this measures smoothing and lag only. TRAIN a01_s01_e01, a05_s01_e01; TEST a01_s03_e01, a05_s03_e01,
@@ -212,20 +215,26 @@ def dhp19_cases(files: tuple[str, ...], seed: int) -> list[Case]:
     return out
 
 
-def keraal_cases() -> tuple[list[Case], list[Case], dict[str, Any]]:
-    """First half / second half of the one KERAAL pair; the truth of groundtruth.evaluate_pair (functional
-    joint centres, aligned, defined angles only)."""
+#: The KERAAL CTK recordings (``../shared/data/paired/keraal``): the Kinect v2 and BlazePose of one Vicon take.
+KERAAL_KINECT = "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
+KERAAL_BLAZEPOSE = "G3-BP-CTK-P1T1-Unknown-C-0.json"
+KERAAL_VICON_FILE = "G3-Vicon-CTK-P1T1-Unknown-C-0.txt"
+
+
+def keraal_cases(sensor_file: str = KERAAL_KINECT) -> tuple[list[Case], list[Case], dict[str, Any]]:
+    """First half / second half of one KERAAL sensor recording against the Vicon; the truth of
+    groundtruth.evaluate_pair (functional joint centres, aligned, defined angles only)."""
     from telearm.formats import read_skeletons
 
     d = DATA / "paired" / "keraal"
-    sensor = read_skeletons(d / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt")
-    truth, info = keraal_truth(sensor, d / "G3-Vicon-CTK-P1T1-Unknown-C-0.txt")
+    sensor = read_skeletons(d / sensor_file)
+    truth, info = keraal_truth(sensor, d / KERAAL_VICON_FILE)
     raw = input_va().sequence(sensor)
     n = len(raw)
     idx = tuple(range(truth.shape[1]))
     first = np.arange(n) < n // 2
-    train = [Case("keraal first half", raw, truth, idx, first, 30.0, sensor)]
-    test = [Case("keraal second half", raw, truth, idx, ~first, 30.0, sensor)]
+    train = [Case(f"{sensor_file} first half", raw, truth, idx, first, 30.0, sensor)]
+    test = [Case(f"{sensor_file} second half", raw, truth, idx, ~first, 30.0, sensor)]
     err = raw.values - truth
     bias = {c: float(np.nanmean(err[~first, k])) for k, c in enumerate(raw.channels)}
     return train, test, {"frames": n, "test_bias_deg": bias, **info}
@@ -249,10 +258,12 @@ def build_data() -> dict[str, dict[str, list[Case]]]:
     dhp_seed = {"train": 0, "test": 100}
     kt, ke, info = keraal_cases()
     KERAAL_INFO.update(info)
+    bt, be, _ = keraal_cases(KERAAL_BLAZEPOSE)
     return {
         "fig6": {"train": fig6_cases(SPLITS["train"]), "test": fig6_cases(SPLITS["test"])},
         "dhp19": {s: dhp19_cases(DHP19_SPLITS[s], dhp_seed[s]) for s in ("train", "test")},
         "keraal": {"train": kt, "test": ke},
+        "keraal-bp": {"train": bt, "test": be},
         "msr": {"train": msr_cases(MSR_TRAIN), "test": msr_cases(MSR_TEST)},
     }
 

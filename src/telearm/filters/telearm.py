@@ -37,7 +37,7 @@ measured, gated or not) is 27 ufunc calls, the matmul included, on (K,) rows int
 call that allocates or broadcasts costs about twice as much), with no reductions, masks or ``np.where``; the
 gate's per-channel decisions and counters are plain Python over K floats (``_gate_test``, ``_gated``). The
 constant-position model skips what is zero there (the rate, P01 and P11: predict is ``P00 += q dt``, the
-update touches theta and P00 only), about 14 calls a frame. The arithmetic is the same, operation for
+update touches theta and P00 only): 19 calls a frame. The arithmetic is the same, operation for
 operation, as the straightforward vectorised form: bit-identical output.
 **Steady state.** With a fixed frame interval and fixed confidences the covariance does not depend on the
 data: the Riccati recursion converges to a fixed P and a fixed gain. Once P stops changing (relative change
