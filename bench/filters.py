@@ -399,7 +399,9 @@ def tune(task: tuple[str, str, int]) -> dict[str, Any]:
 #: kinect-v1 noise model, an exact truth) and KERAAL (a real Kinect v2 against Vicon functional joint centres,
 #: defined angles only: the only real sensor error here). Reported on every set, chosen on these: the Fig. 6
 #: sweep's ``paper`` noise is calibrated to the paper's raw score and far noisier than a real Kinect; MSR's
-#: reference is the raw angles' own 2 Hz low-pass, which rewards a 2 Hz low-pass by construction. (KERAAL was
+#: reference is the raw angles' own 2 Hz low-pass, which rewards a 2 Hz low-pass by construction; KERAAL's
+#: BlazePose has a non-metric z, whose channels correlate too poorly with Vicon for its lags to mean much
+#: (a filter can win there by offsetting a per-channel delay). (KERAAL was
 #: left out while its truth was built from target-to-target stand-ins, tens of degrees off the Kinect for whole
 #: seconds: a Holt joint set chosen on it then drifted toward Vicon's biased value on the demo recording.)
 JOINT_SETS = ("dhp19", "keraal")
