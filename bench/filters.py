@@ -37,9 +37,10 @@ Protocol (the numbers printed are only what this script measured in this run):
   lag beyond one frame, so that a filter cannot buy RMSE with latency. The added lag is, per channel, the
   filter's cross-correlation lag against the reference minus the raw VA's (KERAAL's alignment leaves the raw
   angles several frames off zero, differently per channel; what a filter controls is the delay it adds).
-  Stage 1: ``budget`` (default 24) random points from the filter's stated ranges (``SPACES``; log-uniform
+  Stage 1: ``budget`` (default 64) random points from the filter's stated ranges (``SPACES``; log-uniform
   for scales) with one fixed seed, plus the filter's defaults; stage 2: ``budget / 2`` points perturbed
-  around the best so far (``perturb``). 37 evaluations per filter and data set.
+  around the best so far (``perturb``). 97 evaluations per filter and data set. Parameters that do nothing
+  at a point (``meaningful``: ``lead`` with the CP model, ``gate_reset`` without a gate) are dropped first.
   The offline smoothers (``rts``, ``zero-phase``) are tuned the same way: they are the bound.
 * Reported on TEST: strict accuracy (``1 - sum|x - r| / sum|r|``), RMSE, lag (frames and ms), jitter, and
   excursion (``metrics.excursion``: how far the output leaves the reference's range within +-5 frames; it
@@ -370,10 +371,16 @@ def search(
 
 def meaningful(name: str, p: dict[str, Any]) -> dict[str, Any]:
     """``p`` without parameters that do nothing at that point of the space (``telearm``'s lead extrapolates a
-    rate, which the constant-position model has not; the filter refuses the combination)."""
-    if name == "telearm" and p.get("model", TelearmFilter().model) == "cp":
-        return {k: v for k, v in p.items() if k != "lead"}
-    return p
+    rate, which the constant-position model has not, and the filter refuses the combination; gate_reset counts
+    gated frames, which there are none of without a gate)."""
+    if name != "telearm":
+        return p
+    drop = set()
+    if p.get("model", TelearmFilter().model) == "cp":
+        drop.add("lead")
+    if "gate" in p and p["gate"] is None:
+        drop.add("gate_reset")
+    return {k: v for k, v in p.items() if k not in drop}
 
 
 def tune(task: tuple[str, str, int]) -> dict[str, Any]:
@@ -616,7 +623,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"  alignment: {KERAAL_INFO['alignment']}")
     print("  joint centre residuals (mm): " + ", ".join(
         f"{j} {v:.1f}" for j, v in KERAAL_INFO["joint_centre_residual_mm"].items()))
-    print("  frames scored (angle defined): " + ", ".join(
+    print("  frames scored (angle defined; whole recording): " + ", ".join(
         f"{c} {v:.0%}" for c, v in KERAAL_INFO["defined_fraction"].items()))
 
     eq = {d: equal_jitter(results, d) for d in ("fig6", "keraal")}

@@ -38,11 +38,12 @@ def test_joint_stage_matches_the_live_pipeline():
     assert not np.allclose(run.filtered.values, run.raw.values, equal_nan=True)  # the scenario runner uses it
 
 
-def test_without_a_joint_stage_nothing_changes():
-    a = evaluate("paper-lkf", scenario="fig6", seeds=[100])
-    b = evaluate("paper-lkf", scenario="fig6", seeds=[100], joint_filter="none")
-    np.testing.assert_equal(a["filtered"]["overall"], b["filtered"]["overall"])  # NaN equal to NaN
-    assert b["joint_filter"] == "none"
+def test_without_a_joint_stage_the_filter_sees_the_raw_angles():
+    """No joint stage: the angle filter runs on the raw VA angles themselves, as before the joint stage existed."""
+    run = run_scenario("fig6", "paper-lkf", seed=100, noise="kinect-v1")
+    direct = make_filter("paper-lkf").run(run.raw)
+    np.testing.assert_array_equal(run.filtered.values, direct.values)
+    assert evaluate("paper-lkf", scenario="fig6", seeds=[100])["joint_filter"] == "none"
 
 
 def test_labels():

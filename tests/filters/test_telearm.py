@@ -85,11 +85,11 @@ def test_inferred_samples_count_less() -> None:
 
 
 def test_long_gap_holds_instead_of_extrapolating() -> None:
-    """After max_gap seconds without data the rate is zeroed: the output stops moving."""
+    """After max_gap seconds without data the CV rate is zeroed: the output stops moving."""
     t = np.arange(120) / 30.0
     z = 20.0 + 30.0 * t
     c = np.where(np.arange(120) < 60, 1.0, 0.0)
-    out = _run(TelearmFilter(q=100.0, r=4.0, max_gap=0.5), t, np.where(c > 0, z, np.nan), c)[:, 0]
+    out = _run(TelearmFilter(q=100.0, r=4.0, max_gap=0.5, model="cv"), t, np.where(c > 0, z, np.nan), c)[:, 0]
     assert np.allclose(out[-20:], out[-1])
     assert out[-1] < z[59] + 30.0 * 0.5 + 1.0  # moved on for at most max_gap at the learned rate
 
@@ -196,8 +196,9 @@ def test_bad_parameters() -> None:
         TelearmFilter(gate_reset=0)
 
 
+@pytest.mark.parametrize("model", ["cv", "cp"])
 @pytest.mark.parametrize("gate", [3.0, None])
-def test_steady_state_gain_matches_the_full_filter(gate: float | None) -> None:
+def test_steady_state_gain_matches_the_full_filter(gate: float | None, model: str) -> None:
     """The frozen gain is entered on a steady stream, left on every kind of disturbance, and changes nothing."""
     rng = np.random.default_rng(8)
     n, k = 3000, 8
@@ -210,7 +211,7 @@ def test_steady_state_gain_matches_the_full_filter(gate: float | None) -> None:
     c[900:905, 1] = 0.0  # lost for a moment
     z = np.where(c > 0, z, np.nan)
     z[1200, 5] += 60.0  # an outlier
-    params = {"q": 3000.0, "r": 30.0, "gate": gate}
+    params = {"q": 3000.0, "r": 30.0, "gate": gate, "model": model}
     fast, full = TelearmFilter(**params), TelearmFilter(**params, steady_state=False)
     steady = np.zeros(n, dtype=bool)
     worst = 0.0

@@ -275,6 +275,7 @@ def evaluate_pair(
     keep = np.zeros(len(sensor), dtype=bool)
     keep[round(lo * len(sensor)) : round(hi * len(sensor))] = True
     truth = np.where(keep[:, None], truth, np.nan)
+    info["defined_fraction"] = {c: float(np.isfinite(truth[keep, k]).mean()) for k, c in enumerate(PAPER_CHANNELS)}
     return {
         "split": split,
         "sensor": str(kinect_path),

@@ -20,12 +20,13 @@ Why each piece is there (the measurements are in docs/filters.md, "telearm (the 
   ramp with no steady-state lag, which a low-pass (One Euro, the paper's LKF) cannot.
 * **Or constant position** (``model="cp"``, the default): a random walk, ``theta' = theta``,
   ``P00' = P00 + q dt`` (``q`` in deg^2/s): a first-order smoother, with a ramp lag the CV model has not, and
-  no overshoot (a convex blend of prediction and measurement). ``lead`` does nothing there (no rate).
+  no overshoot (a convex blend of prediction and measurement). ``lead`` is refused there (no rate).
 * **Confidence.** ``R = r / confidence``: an inferred sample (0.5) counts half; confidence 0 is not taken in.
-* **Outliers** (opt-in, ``gate``). Kinect skeletons have gross errors (a joint snapping elsewhere). If the
-  normalised innovation ``|y| / sqrt(S)`` exceeds ``gate`` the sample's R is inflated so that it sits
-  exactly on the gate (a Huber-like bounded influence, cheaper and smoother than rejection). After
-  ``gate_reset`` consecutive gated samples the channel restarts at the measurement: that was a real jump.
+* **Outliers** (``gate``, on by default; ``None`` turns it off). Kinect skeletons have gross errors (a joint
+  snapping elsewhere). If the normalised innovation ``|y| / sqrt(S)`` exceeds ``gate`` the sample's R is
+  inflated so that it sits exactly on the gate (a Huber-like bounded influence, cheaper and smoother than
+  rejection). After ``gate_reset`` consecutive gated samples the channel restarts at the measurement: that
+  was a real jump.
 * **Latency.** ``lead`` seconds of prediction (``theta + lead * rate``) cancel a known sensor delay (the
   Kinect v1 skeleton is about two frames late; our noise model's ``latency_frames``). The state is unchanged.
 * **Missing data.** Predicted through for up to ``max_gap`` seconds, then the rate is zeroed so the output
@@ -110,7 +111,10 @@ class TelearmFilter(Filter):
         self._g2 = np.inf if gate is None else float(gate) ** 2
         self.gate_reset = int(gate_reset)
         if lead != 0.0 and model == "cp":
-            raise ValueError("lead needs model='cv': a constant-position model has no rate to extrapolate")
+            raise ValueError(
+                "lead needs model='cv': a constant-position model has no rate to extrapolate (CV has its own q "
+                "units, deg^2/s^3; the previous CV defaults were q=40000, r=140, gate=3.6, gate_reset=8)"
+            )
         self.lead = float(lead)
         self.fold_angles = bool(fold_angles)
         self.max_gap = float(max_gap)
