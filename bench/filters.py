@@ -139,10 +139,13 @@ SPACES: dict[str, dict[str, tuple[Any, ...]]] = {
         "jitter_radius": ("log", 0.5, 40.0),
         "max_deviation_radius": ("log", 1.0, 60.0),
     },
-    "kalman": {
+    "kalman": {  # CV (its CA model's q is a jerk density, another scale); every other knob it has
         "q": ("log", 1.0, 1e5),
         "r": ("log", 1.0, 3000.0),
-        "gate": ("choice", None, 3.0),
+        "gate": ("opt_lin", 2.0, 5.0),
+        "gate_mode": ("choice", "reject", "inflate"),
+        "gate_reset": ("int", 1, 10),
+        "adapt_window": ("choice", 0, 30),  # innovation-based adaptive r over the last 30 updates, or off
         "lead": ("lin", 0.0, 0.1),
     },
     "telearm": {
@@ -371,15 +374,15 @@ def search(
 
 def meaningful(name: str, p: dict[str, Any]) -> dict[str, Any]:
     """``p`` without parameters that do nothing at that point of the space (``telearm``'s lead extrapolates a
-    rate, which the constant-position model has not, and the filter refuses the combination; gate_reset counts
-    gated frames, which there are none of without a gate)."""
-    if name != "telearm":
+    rate, which the constant-position model has not, and the filter refuses the combination; gate_reset and
+    gate_mode act on gated frames, which there are none of without a gate)."""
+    if name not in ("telearm", "kalman"):
         return p
     drop = set()
-    if p.get("model", TelearmFilter().model) == "cp":
+    if name == "telearm" and p.get("model", TelearmFilter().model) == "cp":
         drop.add("lead")
-    if "gate" in p and p["gate"] is None:
-        drop.add("gate_reset")
+    if p.get("gate", getattr(make_filter(name), "gate", None)) is None:
+        drop |= {"gate_reset", "gate_mode"}
     return {k: v for k, v in p.items() if k not in drop}
 
 
