@@ -62,6 +62,7 @@ import math
 import multiprocessing as mp
 import sys
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -740,6 +741,44 @@ def cost_only(runs: int) -> dict[str, list[float]]:
     return out
 
 
+def _channel_rmse(err: FloatArray) -> float:
+    """The bench's RMSE of an error table (frames x channels): per-channel RMSE, then the mean (a resample may
+    leave a sparsely scored channel, KERAAL's Gamma, without frames: it is left out of that mean)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # "mean of empty slice" for such a channel
+        return float(np.nanmean(np.sqrt(np.nanmean(err**2, axis=0))))
+
+
+def rmse_difference_ci(
+    err_a: FloatArray, err_b: FloatArray, block: int = 15, n: int = 2000, seed: int = 0
+) -> tuple[float, float, float]:
+    """RMSE(a) - RMSE(b) on the same frames, and its 95 % interval from a moving-block bootstrap over frames
+    (blocks of ``block`` frames, half a second at 30/s, keep the errors' autocorrelation): how far apart two
+    filters' RMSEs on one short recording really are."""
+    t = err_a.shape[0]
+    rng = np.random.default_rng(seed)
+    starts = rng.integers(0, t - block + 1, size=(n, -(-t // block)))
+    idx = (starts[:, :, None] + np.arange(block)).reshape(n, -1)[:, :t]
+    diffs = np.array([_channel_rmse(err_a[i]) - _channel_rmse(err_b[i]) for i in idx])
+    lo, hi = np.percentile(diffs, [2.5, 97.5])
+    return _channel_rmse(err_a) - _channel_rmse(err_b), float(lo), float(hi)
+
+
+def keraal_intervals(results: dict[tuple[str, str], dict[str, Any]]) -> dict[str, tuple[float, float, float]]:
+    """The default's KERAAL TEST RMSE minus raw's and minus each tuned peer's, with 95 % bootstrap intervals."""
+    case = CASES["keraal"]["test"][0]
+    ch = list(case.channels)
+
+    def err(name: str, params: dict[str, Any]) -> FloatArray:
+        return (_filtered(case, name, params)[case.mask][:, ch] - case.truth[case.mask][:, ch]).astype(float)
+
+    mine = err(*DEFAULT)
+    out = {"raw": rmse_difference_ci(mine, err("none", {}))}
+    for f in PEERS:
+        out[f] = rmse_difference_ci(mine, err(f, results[("keraal", f)]["params"]))
+    return out
+
+
 def check_goals(results: dict[tuple[str, str], dict[str, Any]], dflt: dict[str, dict[str, float]],
                 cost: float) -> dict[str, Any]:  # fmt: skip
     f6 = dflt["fig6"]
@@ -748,6 +787,7 @@ def check_goals(results: dict[tuple[str, str], dict[str, Any]], dflt: dict[str, 
     peers_rmse = {f: ke[f]["rmse_deg"] for f in PEERS}
     peers_lag = {f: ke[f]["added_lag_frames"] for f in PEERS}
     bound = min(ke[b]["rmse_deg"] for b in BOUNDS)
+    ci = keraal_intervals(results)
     return {
         "fig6 strict >= 0.98 at lag <= 1 frame": {
             "met": f6["strict_accuracy"] >= 0.98 and abs(f6["lag_frames"]) <= 1.0,
@@ -756,7 +796,9 @@ def check_goals(results: dict[tuple[str, str], dict[str, Any]], dflt: dict[str, 
             "met": tel["rmse_deg"] < ke["none"]["rmse_deg"]
             and all(tel["rmse_deg"] < v for v in peers_rmse.values()),
             "detail": f"default {tel['rmse_deg']:.2f}, raw {ke['none']['rmse_deg']:.2f}, tuned: "
-                      + ", ".join(f"{k} {v:.2f}" for k, v in peers_rmse.items())},
+                      + ", ".join(f"{k} {v:.2f}" for k, v in peers_rmse.items())
+                      + "; default minus each, 95% block-bootstrap interval: "
+                      + ", ".join(f"{k} {d:+.2f} [{lo:+.2f}, {hi:+.2f}]" for k, (d, lo, hi) in ci.items())},
         "keraal added lag no worse than the peers'": {
             "met": tel["added_lag_frames"] <= min(peers_lag.values()) + 1e-9,
             "detail": f"frames added to the raw VA's lag: default {tel['added_lag_frames']:.2f}, tuned: "
