@@ -87,16 +87,19 @@ from telearm.filters.holt import HoltJointSmoother
 from telearm.filters.telearm import TelearmFilter
 from telearm.skeleton import SkeletonSequence, usable
 from telearm.vectorize import VECTORIZERS, make_vectorizer
+from telearm.vectorize.paper import PAPER_AXIS, PaperVectorizer, angle_between
 
 FloatArray = NDArray[np.float64]
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 LAG_WEIGHT = 2.0  # degrees of objective per frame of lag beyond LAG_FREE
 LAG_FREE = 1.0  # frames of lag the objective does not penalise
-FILTERS = ("none", "paper-lkf", "one-euro", "holt", "holt-joints", "kalman", "telearm", "rts", "zero-phase",
-           "zero-phase-joints")  # fmt: skip
+FILTERS = ("none", "paper-lkf", "one-euro", "holt", "holt-joints", "kalman", "telearm", "telearm-proj", "rts",
+           "zero-phase", "zero-phase-joints")  # fmt: skip
 BOUNDS = ("rts", "zero-phase", "zero-phase-joints")  # offline: what a causal filter could at best do
 TUNED = FILTERS[1:]
 PEERS = ("paper-lkf", "one-euro", "holt", "holt-joints", "kalman", "telearm")  # causal: what the default must beat
+#: Candidates measured beside the peers, not yet in the product (docs/filters.md, "telearm-proj").
+CANDIDATES = ("telearm-proj",)
 MSR_TRAIN = ("a01_s01_e01", "a05_s01_e01")
 MSR_TEST = ("a01_s03_e01", "a05_s03_e01", "a09_s03_e01")
 INPUT: dict[str, Any] = {"vectorizer": "paper", "params": {}}  # --vectorizer: what builds every Case.raw
@@ -155,6 +158,14 @@ SPACES: dict[str, dict[str, tuple[Any, ...]]] = {
         "r": ("log", 1.0, 3000.0),
         "gate": ("opt_lin", 2.0, 5.0),
         "gate_reset": ("int", 1, 10),  # gated frames in a row before a restart: how fast a real jump is followed
+        "lead": ("lin", 0.0, 0.1),
+    },
+    "telearm-proj": {  # telearm on the projection vectors (degrees of arc): the same knobs
+        "model": ("choice", "cv", "cp"),
+        "q": ("log", 1.0, 1e5),
+        "r": ("log", 1.0, 3000.0),
+        "gate": ("opt_lin", 2.0, 5.0),
+        "gate_reset": ("int", 1, 10),
         "lead": ("lin", 0.0, 0.1),
     },
     "holt-joints": {  # the SDK's smoothing on joint positions (radii in metres), then the VA, no angle filter
@@ -306,8 +317,26 @@ def _zero_phase_joints(seq: SkeletonSequence, cutoff: float = 3.0) -> SkeletonSe
     return SkeletonSequence(seq.timestamps, pos, seq.confidence, seq.joint_set, seq.source)
 
 
+def _projection_filtered(case: Case, params: dict[str, Any]) -> FloatArray:
+    """``telearm-proj``: the ``telearm`` filter (no fold) on the VA's projection vectors, each scaled to its
+    segment's length and to degrees of arc (x 180/pi, so that the angle filter's q and r ranges apply), then
+    the angles of the smoothed vectors. The vectors are continuous where the angles flip or fold."""
+    assert case.skeleton is not None
+    sk = case.skeleton
+    vec, conf = PaperVectorizer().projection_vectors(sk.positions, sk.confidence, sk.joint_set)
+    comp = np.degrees(np.concatenate([vec[..., 0], vec[..., 1]], axis=1))  # (T, 16): first parts, then second
+    c = np.concatenate([conf, conf], axis=1)
+    names = tuple(f"{ch}.{part}" for part in ("u", "v") for ch in case.raw.channels)
+    out = make_filter("telearm", fold_angles=False, **params).run(AngleSequence(sk.timestamps, comp, c, names))
+    k = len(case.raw.channels)
+    return angle_between(np.stack([out.values[:, :k], out.values[:, k:]], axis=-1), PAPER_AXIS)
+
+
 def _filtered(case: Case, name: str, params: dict[str, Any]) -> FloatArray:
-    """The filter's output angles on one case; the ``-joints`` entries smooth the joints and re-run the VA."""
+    """The filter's output angles on one case; the ``-joints`` entries smooth the joints and re-run the VA,
+    ``telearm-proj`` smooths the VA's projection vectors."""
+    if name == "telearm-proj":
+        return _projection_filtered(case, params)
     if not name.endswith("-joints"):
         return make_filter(name, **params).run(case.raw).values
     assert case.skeleton is not None
@@ -377,12 +406,13 @@ def meaningful(name: str, p: dict[str, Any]) -> dict[str, Any]:
     """``p`` without parameters that do nothing at that point of the space (``telearm``'s lead extrapolates a
     rate, which the constant-position model has not, and the filter refuses the combination; gate_reset and
     gate_mode act on gated frames, which there are none of without a gate)."""
-    if name not in ("telearm", "kalman"):
+    if name not in ("telearm", "telearm-proj", "kalman"):
         return p
+    base = "telearm" if name == "telearm-proj" else name
     drop = set()
-    if name == "telearm" and p.get("model", TelearmFilter().model) == "cp":
+    if base == "telearm" and p.get("model", TelearmFilter().model) == "cp":
         drop.add("lead")
-    if p.get("gate", getattr(make_filter(name), "gate", None)) is None:
+    if p.get("gate", getattr(make_filter(base), "gate", None)) is None:
         drop |= {"gate_reset", "gate_mode"}
     return {k: v for k, v in p.items() if k not in drop}
 
@@ -643,7 +673,7 @@ def main(argv: list[str] | None = None) -> int:
                   f"RMSE {m['rmse_deg']:6.2f}  {_fmt_params(v['params'])}")  # fmt: skip
 
     with ctx.Pool(args.jobs) as pool:  # one parameter set per filter for all data: what a user gets untuned
-        tasks_joint = [(f, args.budget) for f in PEERS]
+        tasks_joint = [(f, args.budget) for f in (*PEERS, *CANDIDATES)]
         joints = {r["filter"]: r for r in pool.starmap(tune_joint, tasks_joint)}
     joint = joints["telearm"]
     print("\nOne parameter set per filter for all data (searched on the TRAIN parts of " + ", ".join(JOINT_SETS))

@@ -7,7 +7,7 @@ import pytest
 
 from telearm.angles import PAPER_CHANNELS
 from telearm.skeleton import BLAZEPOSE, CANONICAL, CANONICAL_JOINTS, KINECT_V1
-from telearm.vectorize.paper import PaperVectorizer, angle_between
+from telearm.vectorize.paper import PAPER_AXIS, PaperVectorizer, angle_between
 
 
 def _rot_y(deg: float) -> np.ndarray:
@@ -297,3 +297,27 @@ def test_make_vectorizer_names_and_floor_validation() -> None:
     for bad in (0.0, -0.1, 1.5):
         with pytest.raises(ValueError, match="geometric_floor"):
             PaperVectorizer(geometric_confidence=True, geometric_floor=bad)
+
+
+def test_projection_vectors_give_the_angles_and_stay_continuous_through_a_flip():
+    """The unit-scaled 2-D vectors reproduce compute()'s angles; where an arm swings forward through the
+    point where its XY projection vanishes, Beta jumps by ~180 degrees but the vector moves a little."""
+    va = PaperVectorizer()
+    n = 41
+    pos = np.zeros((n, len(CANONICAL_JOINTS), 3))
+    conf = np.ones((n, len(CANONICAL_JOINTS)))
+    put = lambda name, p: pos.__setitem__((slice(None), CANONICAL.index(name)), p)  # noqa: E731
+    put("ShoulderLeft", [-0.2, 0.0, 2.0])
+    put("ShoulderRight", [0.2, 0.0, 2.0])
+    put("SpineShoulder", [0.0, 0.0, 2.0])
+    put("SpineBase", [0.0, -0.5, 2.0])
+    for side, x in (("Right", 0.2), ("Left", -0.2)):
+        put(f"Elbow{side}", np.column_stack([np.full(n, x), np.linspace(-0.05, 0.05, n), np.full(n, 1.7)]))
+        put(f"Wrist{side}", pos[:, CANONICAL.index(f"Elbow{side}")] + [0.0, -0.25, 0.0])
+    values, _ = va.compute(pos, conf, CANONICAL)
+    vec, c = va.projection_vectors(pos, conf, CANONICAL)
+    assert vec.shape == (n, 8, 2) and (c > 0).all()
+    np.testing.assert_allclose(angle_between(vec, PAPER_AXIS), values, atol=1e-5)  # arccos near 0 and 180
+    beta = PAPER_CHANNELS.index("right.beta")
+    assert abs(values[0, beta] - values[-1, beta]) > 170.0  # the angle flips ...
+    assert np.abs(np.diff(vec[:, beta], axis=0)).max() < 0.02  # ... the vector does not jump

@@ -134,6 +134,20 @@ class PaperVectorizer(Vectorizer):
         with np.errstate(invalid="ignore"):
             return np.sqrt(_ratio2(first, second, segs))
 
+    def projection_vectors(
+        self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
+    ) -> tuple[FloatArray, FloatArray]:
+        """Per channel the 2-D vector its angle is measured on, divided by its segment's 3-D length, (..., 8, 2),
+        and the channel's confidence: ``angle_between(v, PAPER_AXIS)`` of it is ``compute``'s angle. Unlike the
+        angle it is continuous where the projection passes through zero (the angle flips there by up to 180
+        degrees) and at the folds, so it can be smoothed there; NaN where the segment is missing."""
+        first, second, segs, c = self._projections(positions, confidence, joint_set)
+        length = np.sqrt(np.einsum("...si,...si->...s", segs, segs))[..., _CHANNEL_SEG]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            v = np.stack([first, second], axis=-1) / length[..., None]
+        bad = ~np.isfinite(v).all(axis=-1)
+        return np.where(bad[..., None], np.nan, v), np.where(bad, 0.0, c)
+
     def _projections(
         self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
