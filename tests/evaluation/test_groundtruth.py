@@ -173,6 +173,11 @@ def test_alignment_finds_a_known_shift(shift):
 def test_resample_index_spans_and_shifts():
     v = np.arange(11.0)[:, None]
     np.testing.assert_allclose(gt.resample_index(v, 21)[:, 0], np.linspace(0, 10, 21))
+    gappy = np.arange(11.0)[:, None]
+    gappy[3] = np.nan  # one missing row: bridged
+    gappy[6:9] = np.nan  # three: not
+    out = gt.resample_index(gappy, 21)[:, 0]
+    assert out[6] == pytest.approx(3.0) and np.isnan(out[12:17]).all() and out[18] == pytest.approx(9.0)
     shifted = gt.resample_index(v, 21, shift=2.0)[:, 0]
     assert np.isnan(shifted[:2]).all() and shifted[2] == 0.0
 

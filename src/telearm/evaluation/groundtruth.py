@@ -202,9 +202,11 @@ def keraal_truth(sensor: SkeletonSequence, mocap_path: str | Path) -> tuple[Floa
     return truth, info
 
 
-def resample_index(values: FloatArray, n_out: int, shift: float = 0.0) -> FloatArray:
+def resample_index(values: FloatArray, n_out: int, shift: float = 0.0, max_gap: float = 2.0) -> FloatArray:
     """Rows of ``values`` (N, ...) resampled onto ``n_out`` frames spanning the same interval, delayed by
-    ``shift`` output frames (out[i] = values at output time i - shift); NaN outside the span."""
+    ``shift`` output frames (out[i] = values at output time i - shift); NaN outside the span, and NaN inside
+    a gap of missing source rows wider than ``max_gap`` source frames (a short gap is bridged linearly; a long
+    one would be a made-up truth)."""
     v = np.asarray(values, dtype=np.float64)
     n = v.shape[0]
     pos = (np.arange(n_out) - shift) * (n - 1) / max(n_out - 1, 1)
@@ -214,7 +216,10 @@ def resample_index(values: FloatArray, n_out: int, shift: float = 0.0) -> FloatA
     for k in range(flat.shape[1]):
         ok = np.isfinite(flat[:, k])
         if ok.sum() >= 2:
-            out[:, k] = np.interp(pos, src[ok], flat[ok, k], left=np.nan, right=np.nan)
+            xs = src[ok]
+            out[:, k] = np.interp(pos, xs, flat[ok, k], left=np.nan, right=np.nan)
+            j = np.clip(np.searchsorted(xs, pos), 1, len(xs) - 1)  # xs[j - 1] < pos <= xs[j] inside the span
+            out[(xs[j] - xs[j - 1] > max_gap) & (pos < xs[j]), k] = np.nan  # strictly inside a long gap
     return out.reshape((n_out, *v.shape[1:]))
 
 
