@@ -14,6 +14,8 @@ Protocol (the numbers printed are only what this script measured in this run):
   - ``fig6``: the paper's Fig. 6 sweep (``telearm.evaluation.scenarios``), ``paper`` noise, scored on the
     primary channels (right/left alpha) against the exact truth. TRAIN seeds 0-4, TEST seeds 100-104
     (``telearm.evaluation.runner.SPLITS``).
+  - ``fig6-k1``: the same sweep and seeds with the realistic ``kinect-v1`` noise instead (reported, not tuned on
+    for the defaults: a triangle sweep rewards a rigid constant-velocity model that real motion does not).
   - ``dhp19``: DHP19 Vicon arm motion with the ``kinect-v1`` noise model (the realistic preset; ``paper`` is
     calibrated to the paper's Fig. 6 and is far noisier), all 8 channels against the clean VA angles. TRAIN
     S1_1_1, S1_1_2 with noise seed 0; TEST S1_1_3, S1_1_4 with noise seed 100
@@ -204,15 +206,15 @@ def _all(n: int) -> NDArray[np.bool_]:
     return np.ones(n, dtype=bool)
 
 
-def fig6_cases(seeds: tuple[int, ...]) -> list[Case]:
+def fig6_cases(seeds: tuple[int, ...], noise: str = "paper") -> list[Case]:
     va = input_va()
     out = []
     for s in seeds:  # the same construction as telearm.evaluation.runner.run_scenario
         sc = make_scenario("fig6", seed=s)
-        noisy = preset("paper").apply(sc.skeleton, np.random.default_rng([s, 7]))
+        noisy = preset(noise).apply(sc.skeleton, np.random.default_rng([s, 7]))
         raw = va.sequence(noisy)
         idx = tuple(sc.truth.channels.index(c) for c in sc.primary)
-        out.append(Case(f"fig6 seed {s}", raw, sc.truth.values, idx, _all(len(raw)), 30.0, noisy))
+        out.append(Case(f"fig6 {noise} seed {s}", raw, sc.truth.values, idx, _all(len(raw)), 30.0, noisy))
     return out
 
 
@@ -277,6 +279,7 @@ def build_data() -> dict[str, dict[str, list[Case]]]:
     bt, be, _ = keraal_cases(KERAAL_BLAZEPOSE)
     return {
         "fig6": {"train": fig6_cases(SPLITS["train"]), "test": fig6_cases(SPLITS["test"])},
+        "fig6-k1": {s: fig6_cases(SPLITS[s], "kinect-v1") for s in ("train", "test")},
         "dhp19": {s: dhp19_cases(DHP19_SPLITS[s], dhp_seed[s]) for s in ("train", "test")},
         "keraal": {"train": kt, "test": ke},
         "keraal-bp": {"train": bt, "test": be},
@@ -439,7 +442,8 @@ def tune(task: tuple[str, str, int]) -> dict[str, Any]:
 #: The data sets one-for-all parameter sets are chosen on: DHP19 (real human motion from Vicon with the realistic
 #: kinect-v1 noise model, an exact truth) and KERAAL (a real Kinect v2 against Vicon functional joint centres,
 #: defined angles only: the only real sensor error here). Reported on every set, chosen on these: the Fig. 6
-#: sweep's ``paper`` noise is calibrated to the paper's raw score and far noisier than a real Kinect; MSR's
+#: sweep's ``paper`` noise is calibrated to the paper's raw score and far noisier than a real Kinect (and the
+#: sweep, under either noise, rewards a rigid constant-velocity model that real motion does not); MSR's
 #: reference is the raw angles' own 2 Hz low-pass, which rewards a 2 Hz low-pass by construction; KERAAL's
 #: BlazePose has a non-metric z, whose channels correlate too poorly with Vicon for its lags to mean much
 #: (a filter can win there by offsetting a per-channel delay). (KERAAL was
