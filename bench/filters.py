@@ -326,12 +326,15 @@ def _projection_filtered(case: Case, params: dict[str, Any]) -> FloatArray:
     the angles of the smoothed vectors. The vectors are continuous where the angles flip or fold."""
     assert case.skeleton is not None
     sk = case.skeleton
-    vec, conf = PaperVectorizer().projection_vectors(sk.positions, sk.confidence, sk.joint_set)
-    comp = np.degrees(np.concatenate([vec[..., 0], vec[..., 1]], axis=1))  # (T, 16): first parts, then second
+    va = input_va()
+    if not isinstance(va, PaperVectorizer):
+        raise TypeError(f"telearm-proj needs the paper VA's projections, not {type(va).__name__}")
+    vec, conf = va.projection_vectors(sk.positions, sk.confidence, sk.joint_set)
+    comp = np.degrees(np.concatenate([vec[..., 0], vec[..., 1]], axis=1))  # (T, 2K): first parts, then second
     c = np.concatenate([conf, conf], axis=1)
-    names = tuple(f"{ch}.{part}" for part in ("u", "v") for ch in case.raw.channels)
+    names = tuple(f"{ch}.{part}" for part in ("u", "v") for ch in va.channels)
     out = make_filter("telearm", fold_angles=False, **params).run(AngleSequence(sk.timestamps, comp, c, names))
-    k = len(case.raw.channels)
+    k = vec.shape[-2]
     return angle_between(np.stack([out.values[:, :k], out.values[:, k:]], axis=-1), PAPER_AXIS)
 
 
@@ -408,7 +411,8 @@ def search(
 def meaningful(name: str, p: dict[str, Any]) -> dict[str, Any]:
     """``p`` without parameters that do nothing at that point of the space (``telearm``'s lead extrapolates a
     rate, which the constant-position model has not, and the filter refuses the combination; gate_reset and
-    gate_mode act on gated frames, which there are none of without a gate)."""
+    gate_mode act on gated frames, which there are none of without a gate; ``kalman``'s gate_reset counts
+    rejected samples, which its ``inflate`` mode never makes)."""
     if name not in ("telearm", "telearm-proj", "kalman"):
         return p
     base = "telearm" if name == "telearm-proj" else name
@@ -417,6 +421,8 @@ def meaningful(name: str, p: dict[str, Any]) -> dict[str, Any]:
         drop.add("lead")
     if p.get("gate", getattr(make_filter(base), "gate", None)) is None:
         drop |= {"gate_reset", "gate_mode"}
+    elif base == "kalman" and p.get("gate_mode", "reject") == "inflate":
+        drop.add("gate_reset")  # an inflated sample is taken in, never rejected: nothing to count
     return {k: v for k, v in p.items() if k not in drop}
 
 
@@ -786,16 +792,26 @@ def _channel_rmse(err: FloatArray) -> float:
 def rmse_difference_ci(
     err_a: FloatArray, err_b: FloatArray, block: int = 15, n: int = 2000, seed: int = 0
 ) -> tuple[float, float, float]:
-    """RMSE(a) - RMSE(b) on the same frames, and its 95 % interval from a moving-block bootstrap over frames
-    (blocks of ``block`` frames, half a second at 30/s, keep the errors' autocorrelation): how far apart two
-    filters' RMSEs on one short recording really are."""
-    t = err_a.shape[0]
+    """RMSE(a) - RMSE(b) on the frames and channels where both are scored, and its 95 % interval from a
+    circular block bootstrap over frames (blocks of ``block`` frames, half a second at 30/s, keep the errors'
+    autocorrelation; circular, so that the first and last frames weigh as much as the others): how far apart
+    two filters' RMSEs on one short recording really are. A resample that misses a channel the recording
+    scores (KERAAL's Gamma is scored on a few dozen frames) is not the same quantity and is drawn again."""
+    both = np.isfinite(err_a) & np.isfinite(err_b)
+    scored = both.any(axis=0)
+    a = np.where(both, err_a, np.nan)[:, scored]
+    b = np.where(both, err_b, np.nan)[:, scored]
+    t = a.shape[0]
+    block = max(1, min(block, t))
     rng = np.random.default_rng(seed)
-    starts = rng.integers(0, t - block + 1, size=(n, -(-t // block)))
-    idx = (starts[:, :, None] + np.arange(block)).reshape(n, -1)[:, :t]
-    diffs = np.array([_channel_rmse(err_a[i]) - _channel_rmse(err_b[i]) for i in idx])
+    diffs: list[float] = []
+    while len(diffs) < n:
+        starts = rng.integers(0, t, size=-(-t // block))
+        i = ((starts[:, None] + np.arange(block)) % t).reshape(-1)[:t]
+        if np.isfinite(a[i]).any(axis=0).all():
+            diffs.append(_channel_rmse(a[i]) - _channel_rmse(b[i]))
     lo, hi = np.percentile(diffs, [2.5, 97.5])
-    return _channel_rmse(err_a) - _channel_rmse(err_b), float(lo), float(hi)
+    return _channel_rmse(a) - _channel_rmse(b), float(lo), float(hi)
 
 
 def keraal_intervals(results: dict[tuple[str, str], dict[str, Any]]) -> dict[str, tuple[float, float, float]]:

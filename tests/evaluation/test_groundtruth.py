@@ -178,6 +178,10 @@ def test_resample_index_spans_and_shifts():
     gappy[6:9] = np.nan  # three: not
     out = gt.resample_index(gappy, 21)[:, 0]
     assert out[6] == pytest.approx(3.0) and np.isnan(out[12:17]).all() and out[18] == pytest.approx(9.0)
+    edge = np.arange(11.0)[:, None]
+    edge[1:4] = np.nan  # a long gap right after the first row: the first row is still a sample
+    out = gt.resample_index(edge, 11)[:, 0]
+    assert out[0] == 0.0 and np.isnan(out[1:4]).all() and out[4] == 4.0
     shifted = gt.resample_index(v, 21, shift=2.0)[:, 0]
     assert np.isnan(shifted[:2]).all() and shifted[2] == 0.0
 

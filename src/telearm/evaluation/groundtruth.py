@@ -204,9 +204,9 @@ def keraal_truth(sensor: SkeletonSequence, mocap_path: str | Path) -> tuple[Floa
 
 def resample_index(values: FloatArray, n_out: int, shift: float = 0.0, max_gap: float = 2.0) -> FloatArray:
     """Rows of ``values`` (N, ...) resampled onto ``n_out`` frames spanning the same interval, delayed by
-    ``shift`` output frames (out[i] = values at output time i - shift); NaN outside the span, and NaN inside
-    a gap of missing source rows wider than ``max_gap`` source frames (a short gap is bridged linearly; a long
-    one would be a made-up truth)."""
+    ``shift`` output frames (out[i] = values at output time i - shift); NaN outside the span, and NaN between
+    two valid source rows more than ``max_gap`` frames apart (the default, 2, bridges one missing row
+    linearly; a longer gap would be a made-up truth). Valid rows themselves are always kept."""
     v = np.asarray(values, dtype=np.float64)
     n = v.shape[0]
     pos = (np.arange(n_out) - shift) * (n - 1) / max(n_out - 1, 1)
@@ -219,7 +219,8 @@ def resample_index(values: FloatArray, n_out: int, shift: float = 0.0, max_gap: 
             xs = src[ok]
             out[:, k] = np.interp(pos, xs, flat[ok, k], left=np.nan, right=np.nan)
             j = np.clip(np.searchsorted(xs, pos), 1, len(xs) - 1)  # xs[j - 1] < pos <= xs[j] inside the span
-            out[(xs[j] - xs[j - 1] > max_gap) & (pos < xs[j]), k] = np.nan  # strictly inside a long gap
+            inside = (pos > xs[j - 1]) & (pos < xs[j])  # strictly between the two valid rows
+            out[(xs[j] - xs[j - 1] > max_gap) & inside, k] = np.nan
     return out.reshape((n_out, *v.shape[1:]))
 
 

@@ -1,0 +1,58 @@
+"""bench/filters.py's own statistics and search helpers (the bench itself needs ../shared/data and minutes)."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+_PATH = Path(__file__).resolve().parents[2] / "bench" / "filters.py"
+_spec = importlib.util.spec_from_file_location("bench_filters", _PATH)
+assert _spec is not None and _spec.loader is not None
+bench = importlib.util.module_from_spec(_spec)
+sys.modules["bench_filters"] = bench
+_spec.loader.exec_module(bench)
+
+
+def test_rmse_difference_ci_is_zero_for_identical_errors_and_sees_a_real_difference():
+    rng = np.random.default_rng(0)
+    a = rng.normal(0.0, 5.0, (99, 8))
+    assert bench.rmse_difference_ci(a, a.copy(), n=200) == (0.0, 0.0, 0.0)
+    d, lo, hi = bench.rmse_difference_ci(1.2 * a, a, n=400)
+    assert d == pytest.approx(0.2 * bench._channel_rmse(a))
+    assert 0.0 < lo < d < hi  # 20 % larger errors everywhere: the interval excludes 0
+    noise = a + rng.normal(0.0, 0.5, a.shape)
+    d, lo, hi = bench.rmse_difference_ci(noise, a, n=400)
+    assert lo < 0.3 and hi > -0.3 and lo < hi
+
+
+def test_rmse_difference_ci_keeps_sparse_channels_and_the_same_frames():
+    rng = np.random.default_rng(1)
+    a = rng.normal(0.0, 5.0, (99, 3))
+    b = a + 1.0
+    a[:80, 2] = np.nan  # a channel scored on its last 19 frames only (KERAAL's Gamma)
+    b[10:20, 0] = np.nan  # a frame missing in one series is left out of both
+    d, lo, hi = bench.rmse_difference_ci(a, b, block=15, n=300)
+    both = np.isfinite(a) & np.isfinite(b)
+    expected = bench._channel_rmse(np.where(both, a, np.nan)) - bench._channel_rmse(np.where(both, b, np.nan))
+    assert d == pytest.approx(expected)
+    assert np.isfinite([lo, hi]).all()
+    short = bench.rmse_difference_ci(a[:5], b[:5], block=15, n=50)  # shorter than a block: still defined
+    assert np.isfinite(short).all()
+
+
+def test_meaningful_drops_only_parameters_that_do_nothing():
+    m = bench.meaningful
+    assert m("telearm", {"model": "cp", "lead": 0.05, "q": 1.0}) == {"model": "cp", "q": 1.0}
+    assert m("telearm", {"lead": 0.05}) == {}  # the default model is constant position
+    assert m("telearm", {"model": "cv", "lead": 0.05}) == {"model": "cv", "lead": 0.05}
+    assert m("telearm", {"gate": None, "gate_reset": 3}) == {"gate": None}
+    assert m("telearm", {"gate_reset": 3}) == {"gate_reset": 3}  # the default gate is on
+    assert m("kalman", {"gate_reset": 3, "gate_mode": "reject"}) == {}  # kalman's default gate is off
+    inflate = {"gate": 3.0, "gate_mode": "inflate"}
+    assert m("kalman", {**inflate, "gate_reset": 3}) == inflate  # inflated samples are never rejected
+    assert m("kalman", {"gate": 3.0, "gate_reset": 3}) == {"gate": 3.0, "gate_reset": 3}
+    assert m("one-euro", {"beta": 0.1}) == {"beta": 0.1}
