@@ -112,8 +112,8 @@ class TelearmFilter(Filter):
         self.gate_reset = int(gate_reset)
         if lead != 0.0 and model == "cp":
             raise ValueError(
-                "lead needs model='cv': a constant-position model has no rate to extrapolate (CV has its own q "
-                "units, deg^2/s^3; the previous CV defaults were q=40000, r=140, gate=3.6, gate_reset=8)"
+                "lead needs model='cv': a constant-position model has no rate to extrapolate (CV's q is in "
+                "deg^2/s^3, not deg^2/s: give q and r for it too, e.g. q=40000, r=140)"
             )
         self.lead = float(lead)
         self.fold_angles = bool(fold_angles)
@@ -127,7 +127,6 @@ class TelearmFilter(Filter):
         self._t: float | None = None
         self._dt = -1.0
         self._M = np.eye(5)  # the predict map of the stacked state [theta, rate, P00, P01, P11]
-        self._Qv = np.zeros((5, 1))
         self.x = np.zeros((2, 0))  #: (theta, rate) per channel, theta unfolded
         self.P = np.zeros((3, 0))  #: (P00, P01, P11) per channel
         self.seen = np.zeros(0, dtype=bool)
@@ -149,8 +148,8 @@ class TelearmFilter(Filter):
         self._x0, self._x1 = self._Z[0], self._Z[1]
         self._p00, self._p01, self._p11 = self._Z[2], self._Z[3], self._Z[4]
         self._zbuf = np.empty((5, k))
-        self._QF = np.empty((5, k))  # the noise term Qv, broadcast once per interval instead of every frame
-        self._QF[:] = self._Qv
+        self._QF = np.zeros((5, k))  # the noise term, written at full width once per interval, not every frame
+        self._dt = -1.0  # so that the next step writes it
         self._c180 = np.full(k, 180.0)
         self._c360 = np.full(k, 360.0)
         self._one = np.ones(k)
@@ -177,24 +176,21 @@ class TelearmFilter(Filter):
     def _transition(self, dt: float) -> None:
         """Write the predict map M (5x5) and its noise term for a step of dt, in place.
 
-        ``Z' = M Z + Qv`` on the stacked state is ``x' = F x`` and, on the three distinct covariance entries
+        ``Z' = M Z + QF`` on the stacked state is ``x' = F x`` and, on the three distinct covariance entries
         ``[P00, P01, P11]``, ``P' = F P F' + Q``.
         """
-        q, M, Qv = self.q, self._M, self._Qv
+        q, M, QF = self.q, self._M, self._QF
+        self._dt = dt
         if self.model == "cp":  # random walk: theta' = theta, P00' = P00 + q dt; the rate stays 0
-            Qv[2, 0] = q * dt
-            self._QF[2] = Qv[2, 0]
-            self._dt = dt
+            QF[2] = q * dt
             return
         M[0, 1] = dt
         M[2, 3] = 2.0 * dt
         M[2, 4] = dt * dt
         M[3, 4] = dt
-        Qv[2, 0] = q * dt**3 / 3.0
-        Qv[3, 0] = q * dt * dt / 2.0
-        Qv[4, 0] = q * dt
-        self._QF[2:] = Qv[2:]
-        self._dt = dt
+        QF[2] = q * dt**3 / 3.0
+        QF[3] = q * dt * dt / 2.0
+        QF[4] = q * dt
 
     def _predict(self) -> None:
         if self.model == "cp":  # M is the identity there: only P00 grows (the rate and its covariance stay 0)
@@ -387,8 +383,8 @@ class TelearmFilter(Filter):
         """Update every channel (values finite, confidences > 0), gating as configured."""
         y = self._innovation(m)
         s0 = self.P[0] + self.r / c
-        _, d2 = self._gate_test(y, s0)
-        if self._d2.max() > self._g2:
+        worst, d2 = self._gate_test(y, s0)
+        if worst > self._g2:
             self._gated(m, c, y, s0, d2)
         else:
             self._apply(y, s0)
