@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from telearm.filters import FILTERS, make_filter, make_joint_smoother
+from telearm.filters import smoothing_label as filters_smoothing_label
 from telearm.pipeline import FrameResult, LiveSummary, Pipeline, run_live
 from telearm.servo import RobotFileError, load_robot
 from telearm.skeleton import Skeleton, SkeletonSequence
@@ -69,9 +70,7 @@ def resolve_smoothing(args: argparse.Namespace) -> tuple[str, str]:
 
 
 def smoothing_label(args: argparse.Namespace) -> str:
-    f, j = resolve_smoothing(args)
-    stages = ([f"{j} on the joints"] if j != "none" else []) + ([f] if f != "none" or j == "none" else [])
-    return " + ".join(stages)
+    return filters_smoothing_label(*resolve_smoothing(args))
 
 
 def build_pipeline(args: argparse.Namespace) -> Pipeline:

@@ -12,8 +12,9 @@ from telearm.evaluation.commands import main
 from telearm.evaluation.noise import preset
 from telearm.evaluation.runner import evaluate, run_scenario
 from telearm.evaluation.scenarios import make_scenario
-from telearm.evaluation.smoothing import label, smoothed
+from telearm.evaluation.smoothing import smoothed
 from telearm.filters import make_filter
+from telearm.filters import smoothing_label as label
 from telearm.filters.holt import HoltJointSmoother
 from telearm.pipeline import Pipeline
 from telearm.servo import load_robot

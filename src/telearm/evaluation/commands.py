@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-from telearm.evaluation.smoothing import label
+from telearm.filters import smoothing_label as label
 
 #: Metrics shown in terminal tables (every metric is in the JSON).
 TABLE_KEYS = (

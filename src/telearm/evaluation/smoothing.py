@@ -34,10 +34,3 @@ def smoothed(
     if joints is not None:
         raw = vectorizer.sequence(joints.run(skeleton))
     return make_filter(filter_name, **dict(params or {})).run(raw)
-
-
-def label(filter_name: str, joint_filter: str = "none") -> str:
-    """How a result names its smoothing: the angle filter, after the joint stage when there is one."""
-    if joint_filter == "none":
-        return filter_name
-    return f"{joint_filter} on the joints" + (f" + {filter_name}" if filter_name != "none" else "")

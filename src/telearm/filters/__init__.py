@@ -49,6 +49,13 @@ def make_filter(name: str, **params: Any) -> Filter:
 JOINT_SMOOTHERS: dict[str, str] = {"holt": "holt:HoltJointSmoother"}
 
 
+def smoothing_label(filter_name: str, joint_filter: str = "none") -> str:
+    """How a run names its smoothing: the angle filter, after the joint stage when there is one."""
+    if joint_filter == "none":
+        return filter_name
+    return f"{joint_filter} on the joints" + (f" + {filter_name}" if filter_name != "none" else "")
+
+
 def make_joint_smoother(spec: str, **params: Any) -> JointSmoother | None:
     """``"none"`` (None: no joint stage), ``"holt"`` or ``"holt:PRESET"`` (the Kinect SDK's smoothing on the
     joints; presets in docs/filters.md), with ``params`` overriding the preset's values."""
@@ -70,4 +77,4 @@ def make_joint_smoother(spec: str, **params: Any) -> JointSmoother | None:
 
 
 __all__ = ["FILTERS", "JOINT_SMOOTHERS", "Filter", "JointSmoother", "Passthrough", "filter_class", "make_filter",
-           "make_joint_smoother"]  # fmt: skip
+           "make_joint_smoother", "smoothing_label"]  # fmt: skip
