@@ -84,8 +84,8 @@ from telearm.evaluation.metrics import excursion, jitter_residual, lag_xcorr, rm
 from telearm.evaluation.noise import preset
 from telearm.evaluation.runner import SPLITS
 from telearm.evaluation.scenarios import make_scenario
+from telearm.evaluation.smoothing import smoothed
 from telearm.filters import make_filter
-from telearm.filters.holt import HoltJointSmoother
 from telearm.filters.telearm import TelearmFilter
 from telearm.skeleton import SkeletonSequence, usable
 from telearm.vectorize import VECTORIZERS, make_vectorizer
@@ -346,12 +346,12 @@ def _filtered(case: Case, name: str, params: dict[str, Any]) -> FloatArray:
     if not name.endswith("-joints"):
         return make_filter(name, **params).run(case.raw).values
     assert case.skeleton is not None
-    if name == "holt-joints":
+    va = input_va()
+    if name == "holt-joints":  # the CLI's and the evaluation's joint stage, no angle filter after it
         rest = {k: v for k, v in params.items() if k != "preset"}
-        smoothed = HoltJointSmoother(str(params.get("preset", "default")), **rest).run(case.skeleton)
-    else:
-        smoothed = _zero_phase_joints(case.skeleton, **params)
-    return make_filter("none").run(input_va().sequence(smoothed)).values
+        spec = f"holt:{params.get('preset', 'default')}"
+        return smoothed(case.skeleton, case.raw, va, "none", {}, spec, rest).values
+    return make_filter("none").run(va.sequence(_zero_phase_joints(case.skeleton, **params))).values
 
 
 def score(cases: list[Case], name: str, params: dict[str, Any]) -> dict[str, float]:
