@@ -130,9 +130,8 @@ class PaperVectorizer(Vectorizer):
         """``L_proj / L`` per channel: how much of its segment each angle's 2-D projection keeps (0..1; NaN where
         the segment is missing). Near 0 the angle is undefined (Gamma with the forearm hanging straight down):
         any joint error turns it anywhere, which is why ground truth is scored only where this is large."""
-        first, second, segs, _ = self._projections(positions, confidence, joint_set)
-        with np.errstate(invalid="ignore"):
-            return np.sqrt(_ratio2(first, second, segs))
+        vec, _ = self.projection_vectors(positions, confidence, joint_set)
+        return np.hypot(vec[..., 0], vec[..., 1])  # type: ignore[no-any-return]
 
     def projection_vectors(
         self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
