@@ -123,11 +123,13 @@ def test_defined_truth_leaves_undefined_angles_unscored():
     e, w = body.joint_set.index("ElbowRight"), body.joint_set.index("WristRight")
     pos[10:, w] = pos[10:, e] + [0.01, -0.25, 0.0]  # from frame 10 the right forearm hangs: Gamma undefined
     body = SkeletonSequence(body.timestamps, pos, body.confidence, body.joint_set)
-    truth = gt.defined_truth(body, n)
     gamma, delta = PAPER_CHANNELS.index("right.gamma"), PAPER_CHANNELS.index("right.delta")
-    assert np.isfinite(truth[:10]).all()
-    assert np.isnan(truth[10:, gamma]).all()  # its XZ projection keeps 4 % of the forearm
-    assert np.isfinite(truth[10:, delta]).all()  # its YZ projection is the whole forearm
+    for truth in (gt.defined_truth(body, n), gt.defined_angles(body)):  # resampled onto n frames, or as it is
+        assert np.isfinite(truth[:10]).all()
+        assert np.isnan(truth[10:, gamma]).all()  # its XZ projection keeps 4 % of the forearm
+        assert np.isfinite(truth[10:, delta]).all()  # its YZ projection is the whole forearm
+    plain = PaperVectorizer().sequence(body).values
+    np.testing.assert_array_equal(gt.defined_angles(body)[:, delta], plain[:, delta])
     ratios = PaperVectorizer().projection_ratios(body.positions, body.confidence, body.joint_set)
     assert ratios[15, gamma] == pytest.approx(0.01 / np.hypot(0.01, 0.25))
 
@@ -210,6 +212,10 @@ def test_dhp19_with_noise_and_msr_file(shared_data):
     res = gt.evaluate_mocap_noise(shared_data / "mocap" / "dhp19" / "S1_1_3.mat", noise="none")
     # Without noise (and without latency) the VA on the resampled mocap is its own truth.
     assert res["raw"]["channels"]["right.beta"]["mae_deg"] < 1e-9
+    # In this take the right forearm hangs straight down throughout: its Gamma is never defined, never scored.
+    assert res["defined_fraction"]["right.gamma"] == 0.0
+    assert res["raw"]["channels"]["right.gamma"]["n_valid"] == 0
+    assert res["defined_fraction"]["right.beta"] > 0.9
     f = gt.evaluate_file(shared_data / "kinect_v1" / "msr_action3d" / "a01_s01_e01_skeleton3D.txt")
     assert f["fps"] == pytest.approx(15.0)
     rb = f["channels"]["right.beta"]

@@ -20,7 +20,9 @@ Only defined angles are scored: a paper angle is measured on a 2-D projection of
 projection is short (Gamma with the forearm hanging down, Beta with the arm pointing forward) the angle is
 not defined, two systems' joint definitions put it anywhere, and its error says nothing about the sensor or
 the filter. The truth is NaN (unscored) where its projection keeps less than ``DEFINED_RATIO`` of the
-segment's length.
+segment's length. The same holds for DHP19 with the noise model (``defined_angles``): there the truth is
+exact, but near zero projection a few centimetres of joint noise turn the measured angle anywhere, so an
+undefined channel would score the noise's geometry, not the filter.
 
 Time alignment (no timestamps): the mocap is resampled onto the Kinect's frame count over the same span, then
 the residual delay is the cross-correlation peak of hand height (the mean of both hands' y); the peak's value
@@ -168,6 +170,16 @@ def vicon_joint_skeleton(
             centre, residuals[f"{joint}{side}"] = functional_centre(p1, _rotations(q1), p2, _rotations(q2))
             joints[f"{joint}{side}"] = (centre, np.minimum(c1, c2))
     return _skeleton(vicon, joints, "functional joint centres"), residuals
+
+
+def defined_angles(truth: SkeletonSequence, vectorizer: PaperVectorizer | None = None) -> FloatArray:
+    """The VA's angles of ``truth`` at its own frames, NaN where an angle is not defined enough to score (its
+    projection ratio below ``DEFINED_RATIO``): the truth of a mocap recording the noise model is applied to."""
+    va = vectorizer or PaperVectorizer()
+    values = va.sequence(truth).values
+    ratio = va.projection_ratios(truth.positions, truth.confidence, truth.joint_set)
+    with np.errstate(invalid="ignore"):
+        return np.where(ratio >= DEFINED_RATIO, values, np.nan)
 
 
 def defined_truth(
@@ -343,19 +355,23 @@ def evaluate_mocap_noise(
     joint_filter: str = "none",
     joint_params: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """DHP19 motion: exact angles from the mocap, the Kinect noise model on the positions, raw and filtered."""
+    """DHP19 motion: exact angles from the mocap, the Kinect noise model on the positions, raw and filtered;
+    scored where the clean angle is defined (``defined_angles``: some DHP19 takes hold a forearm straight down
+    throughout, so one Gamma is undefined on every frame)."""
     from telearm.formats import read_dhp19
 
     clean = dhp19_skeleton(read_dhp19(path))
     model = preset(noise) if isinstance(noise, str) else noise
     noisy = model.apply(clean, np.random.default_rng([seed, 11]))
     va = make_vectorizer("paper")
-    truth = va.sequence(clean).values
+    assert isinstance(va, PaperVectorizer)
+    truth = defined_angles(clean, va)
     raw = va.sequence(noisy)
     filtered = smoothed(noisy, raw, va, filter_name, params, joint_filter, joint_params)
     return {
         "file": str(path),
         "frames": len(clean),
+        "defined_fraction": {c: float(np.isfinite(truth[:, k]).mean()) for k, c in enumerate(raw.channels)},
         "raw": {"channels": _score_channels(raw, truth, 30.0)},
         "filtered": {"channels": _score_channels(filtered, truth, 30.0)},
     }

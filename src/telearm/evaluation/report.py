@@ -177,7 +177,10 @@ def _dhp19(shared: Path | None, filter_name: str, params: Mapping[str, Any] | No
         res = evaluate_mocap_noise(folder / name, filter_name, params, noise)
         rows[f"{name} raw"] = mean_metrics(res["raw"]["channels"].values())
         rows[f"{name} {filter_name}"] = mean_metrics(res["filtered"]["channels"].values())
-    return "<p>Test files; metrics averaged over the 8 channels.</p>" + _table(rows)
+    return (
+        "<p>Test files; metrics averaged over the channels, each scored where its clean angle is defined "
+        "(groundtruth.defined_angles).</p>" + _table(rows)
+    )
 
 
 def _kinect_v1(shared: Path | None, filter_name: str, params: Mapping[str, Any] | None) -> str:
