@@ -17,7 +17,9 @@ Protocol (the numbers printed are only what this script measured in this run):
   - ``fig6-k1``: the same sweep and seeds with the realistic ``kinect-v1`` noise instead (reported, not tuned on
     for the defaults: a triangle sweep rewards a rigid constant-velocity model that real motion does not).
   - ``dhp19``: DHP19 Vicon arm motion with the ``kinect-v1`` noise model (the realistic preset; ``paper`` is
-    calibrated to the paper's Fig. 6 and is far noisier), all 8 channels against the clean VA angles. TRAIN
+    calibrated to the paper's Fig. 6 and is far noisier), against the clean VA angles where they are defined
+    (``groundtruth.defined_angles``, the KERAAL rule; a channel defined on under 10 % of a take's frames is
+    not scored there). TRAIN
     S1_1_1, S1_1_2 with noise seed 0; TEST S1_1_3, S1_1_4 with noise seed 100
     (``groundtruth.DHP19_SPLITS``).
   - ``keraal``: the one KERAAL pair, real Kinect v2 against Vicon (``groundtruth.keraal_truth``: functional
@@ -76,6 +78,7 @@ from numpy.typing import NDArray
 from telearm.angles import AngleSequence
 from telearm.evaluation.groundtruth import (
     DHP19_SPLITS,
+    defined_angles,
     dhp19_skeleton,
     keraal_truth,
     zero_phase_reference,
@@ -218,17 +221,22 @@ def fig6_cases(seeds: tuple[int, ...], noise: str = "paper") -> list[Case]:
     return out
 
 
+#: A DHP19 channel is scored if its clean angle is defined on at least this fraction of the frames (its Gamma
+#: is undefined throughout some takes: the forearm hangs straight down).
+DHP19_MIN_DEFINED = 0.1
+
+
 def dhp19_cases(files: tuple[str, ...], seed: int) -> list[Case]:
     from telearm.formats import read_dhp19
 
-    va, ref_va = input_va(), make_vectorizer("paper")
+    va, ref_va = input_va(), PaperVectorizer()
     out = []
     for f in files:  # the same construction as groundtruth.evaluate_mocap_noise, kinect-v1 noise
         clean = dhp19_skeleton(read_dhp19(DATA / "mocap" / "dhp19" / f))
         noisy = preset("kinect-v1").apply(clean, np.random.default_rng([seed, 11]))
-        truth = ref_va.sequence(clean).values
+        truth = defined_angles(clean, ref_va)
         raw = va.sequence(noisy)
-        idx = tuple(k for k in range(truth.shape[1]) if np.isfinite(truth[:, k]).mean() > 0.5)
+        idx = tuple(k for k in range(truth.shape[1]) if np.isfinite(truth[:, k]).mean() >= DHP19_MIN_DEFINED)
         out.append(Case(f"dhp19 {f} noise seed {seed}", raw, truth, idx, _all(len(raw)), 30.0, noisy))
     return out
 
@@ -715,6 +723,12 @@ def main(argv: list[str] | None = None) -> int:
     print("\nThe default (no --filter: telearm with its shipped parameters), TEST:")
     print("  " + "  ".join(f"{d} {m['strict_accuracy']:.3f}/{m['rmse_deg']:.2f}/{m['added_lag_frames']:+.2f}"
                            for d, m in dflt.items()) + "   (strict/RMSE/+lag fr)")  # fmt: skip
+    per_channel = keraal_channels(results)
+    print("\nKERAAL TEST RMSE per channel (deg; peers and bounds tuned on KERAAL TRAIN):")
+    names = list(next(iter(per_channel.values())))
+    print(f"  {'':17}" + "".join(f"{c:>12}" for c in names))
+    for label, row in per_channel.items():
+        print(f"  {label:17}" + "".join(f"{row[c]:12.2f}" for c in names))
     goals = check_goals(results, dflt, dcost)
     print("\nGoals (the default, TEST data; peers tuned per data set on TRAIN):")
     for g, v in goals.items():
@@ -728,7 +742,8 @@ def main(argv: list[str] | None = None) -> int:
                          "splits": {d: {s: [c.name for c in cs] for s, cs in v.items()}
                                     for d, v in CASES.items()}},
             "results": {f"{d}/{f}": r for (d, f), r in results.items()},
-            "keraal": KERAAL_INFO, "equal_jitter": eq, "peers": pr, "goals": goals, "one_set_for_all_data": joints,
+            "keraal": KERAAL_INFO, "keraal_channels": per_channel,
+            "equal_jitter": eq, "peers": pr, "goals": goals, "one_set_for_all_data": joints,
             "default": {"filter": DEFAULT, "test": dflt, "us_per_frame": dcost},
         }  # fmt: skip
         args.json.write_text(json.dumps(payload, indent=1, default=str))
@@ -826,6 +841,19 @@ def keraal_intervals(results: dict[tuple[str, str], dict[str, Any]]) -> dict[str
     out = {"raw": rmse_difference_ci(mine, err("none", {}))}
     for f in PEERS:
         out[f] = rmse_difference_ci(mine, err(f, results[("keraal", f)]["params"]))
+    return out
+
+
+def keraal_channels(results: dict[tuple[str, str], dict[str, Any]]) -> dict[str, dict[str, float]]:
+    """KERAAL TEST RMSE per channel (degrees) of raw, the default and each tuned peer and bound: where the
+    default wins or loses against them."""
+    case = CASES["keraal"]["test"][0]
+    runs = {"raw": ("none", {}), "default": DEFAULT}
+    runs.update({f: (f, results[("keraal", f)]["params"]) for f in (*PEERS, *BOUNDS)})
+    out = {}
+    for label, (name, params) in runs.items():
+        x = _filtered(case, name, params)
+        out[label] = {case.raw.channels[k]: rmse(x[case.mask, k], case.truth[case.mask, k]) for k in case.channels}
     return out
 
 

@@ -56,3 +56,32 @@ def test_meaningful_drops_only_parameters_that_do_nothing():
     assert m("kalman", {**inflate, "gate_reset": 3}) == inflate  # inflated samples are never rejected
     assert m("kalman", {"gate": 3.0, "gate_reset": 3}) == {"gate": 3.0, "gate_reset": 3}
     assert m("one-euro", {"beta": 0.1}) == {"beta": 0.1}
+
+
+@pytest.fixture
+def bench_cases(shared_data, monkeypatch):
+    """The bench's KERAAL and DHP19 TEST cases (the other data sets are not needed here)."""
+    _, test, _ = bench.keraal_cases()
+    cases = {"keraal": {"test": test}, "dhp19": {"test": bench.dhp19_cases(("S1_1_3.mat",), 100)}}
+    monkeypatch.setattr(bench, "CASES", cases)
+    return cases
+
+
+def test_keraal_channels_breaks_the_scored_rmse_down_per_channel(bench_cases):
+    results = {("keraal", f): {"params": {}} for f in (*bench.PEERS, *bench.BOUNDS)}
+    per = bench.keraal_channels(results)
+    assert {"raw", "default", *bench.PEERS, *bench.BOUNDS} <= set(per)
+    case = bench_cases["keraal"]["test"][0]
+    for label, (name, params) in {"raw": ("none", {}), "default": bench.DEFAULT, "holt": ("holt", {})}.items():
+        whole = bench.score([case], name, params)["rmse_deg"]
+        assert np.mean(list(per[label].values())) == pytest.approx(whole, rel=1e-12)
+    assert per["default"] != per["raw"]
+
+
+def test_dhp19_cases_score_only_defined_angles(bench_cases):
+    case = bench_cases["dhp19"]["test"][0]
+    gamma = case.raw.channels.index("right.gamma")  # the right forearm hangs down throughout S1_1_3
+    assert gamma not in case.channels
+    assert np.isnan(case.truth[:, gamma]).all()
+    beta = case.raw.channels.index("right.beta")
+    assert beta in case.channels and np.isfinite(case.truth[:, beta]).mean() > 0.9
