@@ -41,6 +41,10 @@ Protocol (the numbers printed are only what this script measured in this run):
   lag beyond one frame, so that a filter cannot buy RMSE with latency. The added lag is, per channel, the
   filter's cross-correlation lag against the reference minus the raw VA's (KERAAL's alignment leaves the raw
   angles several frames off zero, differently per channel; what a filter controls is the delay it adds).
+  Lags (both columns and the penalty) are taken only on channels where the raw VA's cross-correlation peak
+  against the reference is at least ``LAG_MIN_PEAK`` (0.5): where the reference barely moves under the noise
+  the peak is noise, and its lag anything up to the search window (DHP19 had raw "lags" of -7 to +30 frames
+  for a noise model whose latency is exactly 2). No such channel in a case set: no lag, no penalty.
   Stage 1: ``budget`` (default 64) random points from the filter's stated ranges (``SPACES``; log-uniform
   for scales) with one fixed seed, plus the filter's defaults; stage 2: ``budget / 2`` points perturbed
   around the best so far (``perturb``). 97 evaluations per filter and data set. Parameters that do nothing
@@ -98,6 +102,7 @@ FloatArray = NDArray[np.float64]
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
 LAG_WEIGHT = 2.0  # degrees of objective per frame of lag beyond LAG_FREE
 LAG_FREE = 1.0  # frames of lag the objective does not penalise
+LAG_MIN_PEAK = 0.5  # raw-vs-reference cross-correlation peak below which a channel's lag is not measurable
 FILTERS = ("none", "paper-lkf", "one-euro", "holt", "holt-joints", "kalman", "telearm", "telearm-proj", "rts",
            "zero-phase", "zero-phase-joints")  # fmt: skip
 BOUNDS = ("rts", "zero-phase", "zero-phase-joints")  # offline: what a causal filter could at best do
@@ -303,13 +308,13 @@ CASES: dict[str, dict[str, list[Case]]] = {}  # filled before the worker pool fo
 
 
 def _raw_lags(case: Case) -> FloatArray:
-    """Per scored channel, the raw VA's own lag against the reference (cached per case)."""
+    """Per scored channel, the raw VA's own lag against the reference, NaN where its cross-correlation peak is
+    below ``LAG_MIN_PEAK`` (no measurable lag there; cached per case)."""
     key = id(case)
     if key not in _RAW_LAG:
         v = case.raw.values
-        _RAW_LAG[key] = np.array(
-            [lag_xcorr(v[case.mask, k], case.truth[case.mask, k], int(case.fps))[0] for k in case.channels]
-        )
+        pairs = [lag_xcorr(v[case.mask, k], case.truth[case.mask, k], int(case.fps)) for k in case.channels]
+        _RAW_LAG[key] = np.array([lag if peak >= LAG_MIN_PEAK else np.nan for lag, peak in pairs])
     return _RAW_LAG[key]
 
 
@@ -371,16 +376,18 @@ def score(cases: list[Case], name: str, params: dict[str, Any]) -> dict[str, flo
         raw_lag = _raw_lags(case)
         for j, k in enumerate(case.channels):
             x, r = out[case.mask, k], case.truth[case.mask, k]
-            lag, _ = lag_xcorr(x, r, int(case.fps))
+            lag = lag_xcorr(x, r, int(case.fps))[0] if np.isfinite(raw_lag[j]) else np.nan
             rows.append((strict_accuracy(x, r), rmse(x, r), lag, 1000.0 * lag / case.fps, jitter_residual(x, r),
                          lag - raw_lag[j], *excursion(x, r)))  # fmt: skip
     a = np.array(rows, dtype=float)
-    m = np.nanmean(a, axis=0)
+    with warnings.catch_warnings():  # a lag column is all NaN where no channel has a measurable lag
+        warnings.simplefilter("ignore", RuntimeWarning)
+        m = np.nanmean(a, axis=0)
     keys = ("strict_accuracy", "rmse_deg", "lag_frames", "lag_ms", "jitter_deg", "added_lag_frames",
             "excursion_mean_deg")  # fmt: skip
     res = {k: float(v) for k, v in zip(keys, m[: len(keys)], strict=True)}
     res["excursion_max_deg"] = float(np.nanmax(a[:, 7]))
-    res["abs_added_lag_frames"] = float(np.nanmean(np.abs(a[:, 5])))
+    res["abs_added_lag_frames"] = float(np.nanmean(np.abs(a[:, 5]))) if np.isfinite(a[:, 5]).any() else 0.0
     res["objective"] = res["rmse_deg"] + LAG_WEIGHT * max(0.0, res["abs_added_lag_frames"] - LAG_FREE)
     return res
 

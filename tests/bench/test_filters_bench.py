@@ -85,3 +85,29 @@ def test_dhp19_cases_score_only_defined_angles(bench_cases):
     assert np.isnan(case.truth[:, gamma]).all()
     beta = case.raw.channels.index("right.beta")
     assert beta in case.channels and np.isfinite(case.truth[:, beta]).mean() > 0.9
+
+
+def test_lags_count_only_where_the_raw_correlates_with_the_reference(monkeypatch):
+    """A channel whose reference barely moves under the noise has no measurable lag: it is left out of the lag
+    columns and the penalty, and a case set with no measurable channel has no penalty at all."""
+    from telearm.angles import AngleSequence
+
+    t = np.arange(300) / 30.0
+    rng = np.random.default_rng(3)
+    moving = 60.0 + 40.0 * np.sin(2 * np.pi * 0.4 * t)
+    still = np.full_like(t, 90.0) + 0.05 * np.sin(2 * np.pi * 0.3 * t)
+    truth = np.stack([moving, still], axis=1)
+    raw = truth + rng.normal(0.0, 3.0, truth.shape)
+    seq = AngleSequence(t, raw, np.ones_like(raw), ("right.alpha", "right.beta"))
+    both = bench.Case("two", seq, truth, (0, 1), np.ones(len(t), bool), 30.0)
+    still_only = bench.Case("still", seq, truth, (1,), np.ones(len(t), bool), 30.0)
+    lags = bench._raw_lags(both)
+    assert np.isfinite(lags[0]) and abs(lags[0]) < 1.0
+    assert np.isnan(lags[1])
+    res = bench.score([both], "one-euro", {})
+    alone = bench.score([bench.Case("one", seq, truth, (0,), np.ones(len(t), bool), 30.0)], "one-euro", {})
+    assert res["added_lag_frames"] == pytest.approx(alone["added_lag_frames"])  # the still channel is left out
+    assert res["rmse_deg"] != pytest.approx(alone["rmse_deg"])  # but it is scored for RMSE
+    quiet = bench.score([still_only], "one-euro", {})
+    assert np.isnan(quiet["lag_frames"]) and quiet["abs_added_lag_frames"] == 0.0
+    assert quiet["objective"] == pytest.approx(quiet["rmse_deg"])
