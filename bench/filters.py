@@ -309,16 +309,18 @@ CASES: dict[str, dict[str, list[Case]]] = {}  # filled before the worker pool fo
 
 def _raw_lags(case: Case) -> FloatArray:
     """Per scored channel, the raw VA's own lag against the reference, NaN where its cross-correlation peak is
-    below ``LAG_MIN_PEAK`` (no measurable lag there; cached per case)."""
-    key = id(case)
-    if key not in _RAW_LAG:
+    below ``LAG_MIN_PEAK`` (no measurable lag there; cached per case: the entry keeps its case, so that an id
+    reused by a later case is not mistaken for it)."""
+    hit = _RAW_LAG.get(id(case))
+    if hit is None or hit[0] is not case:
         v = case.raw.values
         pairs = [lag_xcorr(v[case.mask, k], case.truth[case.mask, k], int(case.fps)) for k in case.channels]
-        _RAW_LAG[key] = np.array([lag if peak >= LAG_MIN_PEAK else np.nan for lag, peak in pairs])
-    return _RAW_LAG[key]
+        hit = (case, np.array([lag if peak >= LAG_MIN_PEAK else np.nan for lag, peak in pairs]))
+        _RAW_LAG[id(case)] = hit
+    return hit[1]
 
 
-_RAW_LAG: dict[int, FloatArray] = {}
+_RAW_LAG: dict[int, tuple[Case, FloatArray]] = {}
 
 
 def _zero_phase_joints(seq: SkeletonSequence, cutoff: float = 3.0) -> SkeletonSequence:
@@ -380,14 +382,22 @@ def score(cases: list[Case], name: str, params: dict[str, Any]) -> dict[str, flo
             rows.append((strict_accuracy(x, r), rmse(x, r), lag, 1000.0 * lag / case.fps, jitter_residual(x, r),
                          lag - raw_lag[j], *excursion(x, r)))  # fmt: skip
     a = np.array(rows, dtype=float)
-    with warnings.catch_warnings():  # a lag column is all NaN where no channel has a measurable lag
+    measurable = np.concatenate([np.isfinite(_raw_lags(case)) for case in cases])
+    with warnings.catch_warnings():  # the lag columns are all NaN where no channel has a measurable lag
         warnings.simplefilter("ignore", RuntimeWarning)
-        m = np.nanmean(a, axis=0)
+        m = np.nanmean(a[:, :7], axis=0)
+        m[2:4] = np.nanmean(a[measurable, 2:4], axis=0) if measurable.any() else np.nan
     keys = ("strict_accuracy", "rmse_deg", "lag_frames", "lag_ms", "jitter_deg", "added_lag_frames",
             "excursion_mean_deg")  # fmt: skip
-    res = {k: float(v) for k, v in zip(keys, m[: len(keys)], strict=True)}
-    res["excursion_max_deg"] = float(np.nanmax(a[:, 7]))
-    res["abs_added_lag_frames"] = float(np.nanmean(np.abs(a[:, 5]))) if np.isfinite(a[:, 5]).any() else 0.0
+    res = {k: float(v) for k, v in zip(keys, m, strict=True)}
+    res["excursion_max_deg"] = float(np.nanmax(a[:, 7])) if np.isfinite(a[:, 7]).any() else float("nan")
+    added = a[measurable, 5]
+    if not measurable.any():  # no channel where a lag can be measured: no lag, no penalty
+        res["abs_added_lag_frames"] = 0.0
+    elif np.isfinite(added).all():
+        res["abs_added_lag_frames"] = float(np.mean(np.abs(added)))
+    else:  # the output has no lag where the raw has one (flat or broken): the worst a point can score
+        res["abs_added_lag_frames"] = float("inf")
     res["objective"] = res["rmse_deg"] + LAG_WEIGHT * max(0.0, res["abs_added_lag_frames"] - LAG_FREE)
     return res
 

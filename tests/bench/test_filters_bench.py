@@ -85,6 +85,8 @@ def test_dhp19_cases_score_only_defined_angles(bench_cases):
     assert np.isnan(case.truth[:, gamma]).all()
     beta = case.raw.channels.index("right.beta")
     assert beta in case.channels and np.isfinite(case.truth[:, beta]).mean() > 0.9
+    left_gamma = case.raw.channels.index("left.gamma")  # defined on 49 % of this take: scored (>= 10 %)
+    assert left_gamma in case.channels and 0.4 < np.isfinite(case.truth[:, left_gamma]).mean() < 0.6
 
 
 def test_lags_count_only_where_the_raw_correlates_with_the_reference(monkeypatch):
@@ -111,3 +113,19 @@ def test_lags_count_only_where_the_raw_correlates_with_the_reference(monkeypatch
     quiet = bench.score([still_only], "one-euro", {})
     assert np.isnan(quiet["lag_frames"]) and quiet["abs_added_lag_frames"] == 0.0
     assert quiet["objective"] == pytest.approx(quiet["rmse_deg"])
+
+    # An id reused by a later case does not hand it the earlier case's lags.
+    bench._RAW_LAG[id(both)] = (still_only, np.array([np.nan, np.nan]))
+    assert np.isfinite(bench._raw_lags(both)[0])
+
+
+def test_an_output_without_a_lag_where_the_raw_has_one_scores_worst(monkeypatch):
+    from telearm.angles import AngleSequence
+
+    t = np.arange(300) / 30.0
+    truth = (60.0 + 40.0 * np.sin(2 * np.pi * 0.4 * t))[:, None]
+    seq = AngleSequence(t, truth + 1.0, np.ones_like(truth), ("right.alpha",))
+    case = bench.Case("flat", seq, truth, (0,), np.ones(len(t), bool), 30.0)
+    monkeypatch.setattr(bench, "_filtered", lambda c, name, params: np.full_like(truth, 90.0))
+    res = bench.score([case], "none", {})
+    assert res["abs_added_lag_frames"] == np.inf and res["objective"] == np.inf

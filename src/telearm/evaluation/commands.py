@@ -19,7 +19,7 @@ from telearm.filters import smoothing_label as label
 #: Metrics shown in terminal tables (every metric is in the JSON).
 TABLE_KEYS = (
     "paper_l1", "paper_area", "paper_overlap", "strict_accuracy", "mae_deg", "rmse_deg",
-    "lag_xcorr_frames", "lag_ramp_frames", "jitter_deg", "jitter_residual_deg", "overshoot_mean_deg",
+    "lag_xcorr_frames", "xcorr_peak", "lag_ramp_frames", "jitter_deg", "jitter_residual_deg", "overshoot_mean_deg",
     "excursion_max_deg", "n_nan",
 )  # fmt: skip
 

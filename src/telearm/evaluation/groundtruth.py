@@ -363,8 +363,7 @@ def evaluate_mocap_noise(
     clean = dhp19_skeleton(read_dhp19(path))
     model = preset(noise) if isinstance(noise, str) else noise
     noisy = model.apply(clean, np.random.default_rng([seed, 11]))
-    va = make_vectorizer("paper")
-    assert isinstance(va, PaperVectorizer)
+    va = PaperVectorizer()
     truth = defined_angles(clean, va)
     raw = va.sequence(noisy)
     filtered = smoothed(noisy, raw, va, filter_name, params, joint_filter, joint_params)

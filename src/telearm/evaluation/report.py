@@ -179,7 +179,8 @@ def _dhp19(shared: Path | None, filter_name: str, params: Mapping[str, Any] | No
         rows[f"{name} {filter_name}"] = mean_metrics(res["filtered"]["channels"].values())
     return (
         "<p>Test files; metrics averaged over the channels, each scored where its clean angle is defined "
-        "(groundtruth.defined_angles).</p>" + _table(rows)
+        "(groundtruth.defined_angles). Under heavy noise the lag column means little: a lag is measurable only "
+        "where xcorr_peak is high (bench/filters.py uses 0.5).</p>" + _table(rows)
     )
 
 
