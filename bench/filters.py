@@ -372,27 +372,27 @@ def _filtered(case: Case, name: str, params: dict[str, Any]) -> FloatArray:
 def score(cases: list[Case], name: str, params: dict[str, Any]) -> dict[str, float]:
     """Mean over cases and scored channels of strict accuracy, RMSE, lag, added lag, jitter and excursion
     (``metrics.excursion``; its max is the largest over all channels and cases)."""
-    rows = []
+    rows, measurable = [], []
     for case in cases:
         out = _filtered(case, name, params)
         raw_lag = _raw_lags(case)
+        measurable.append(np.isfinite(raw_lag))
         for j, k in enumerate(case.channels):
             x, r = out[case.mask, k], case.truth[case.mask, k]
             lag = lag_xcorr(x, r, int(case.fps))[0] if np.isfinite(raw_lag[j]) else np.nan
             rows.append((strict_accuracy(x, r), rmse(x, r), lag, 1000.0 * lag / case.fps, jitter_residual(x, r),
                          lag - raw_lag[j], *excursion(x, r)))  # fmt: skip
     a = np.array(rows, dtype=float)
-    measurable = np.concatenate([np.isfinite(_raw_lags(case)) for case in cases])
+    ok = np.concatenate(measurable)  # lag, lag_ms and added lag are NaN on the other rows
     with warnings.catch_warnings():  # the lag columns are all NaN where no channel has a measurable lag
         warnings.simplefilter("ignore", RuntimeWarning)
         m = np.nanmean(a[:, :7], axis=0)
-        m[2:4] = np.nanmean(a[measurable, 2:4], axis=0) if measurable.any() else np.nan
     keys = ("strict_accuracy", "rmse_deg", "lag_frames", "lag_ms", "jitter_deg", "added_lag_frames",
             "excursion_mean_deg")  # fmt: skip
     res = {k: float(v) for k, v in zip(keys, m, strict=True)}
     res["excursion_max_deg"] = float(np.nanmax(a[:, 7])) if np.isfinite(a[:, 7]).any() else float("nan")
-    added = a[measurable, 5]
-    if not measurable.any():  # no channel where a lag can be measured: no lag, no penalty
+    added = a[ok, 5]
+    if not ok.any():  # no channel where a lag can be measured: no lag, no penalty
         res["abs_added_lag_frames"] = 0.0
     elif np.isfinite(added).all():
         res["abs_added_lag_frames"] = float(np.mean(np.abs(added)))

@@ -172,14 +172,22 @@ def vicon_joint_skeleton(
     return _skeleton(vicon, joints, "functional joint centres"), residuals
 
 
+def _angles_and_ratios(
+    truth: SkeletonSequence, vectorizer: PaperVectorizer | None
+) -> tuple[FloatArray, FloatArray]:
+    va = vectorizer or PaperVectorizer()
+    return va.sequence(truth).values, va.projection_ratios(truth.positions, truth.confidence, truth.joint_set)
+
+
+def _where_defined(values: FloatArray, ratio: FloatArray) -> FloatArray:
+    with np.errstate(invalid="ignore"):
+        return np.where(ratio >= DEFINED_RATIO, values, np.nan)
+
+
 def defined_angles(truth: SkeletonSequence, vectorizer: PaperVectorizer | None = None) -> FloatArray:
     """The VA's angles of ``truth`` at its own frames, NaN where an angle is not defined enough to score (its
     projection ratio below ``DEFINED_RATIO``): the truth of a mocap recording the noise model is applied to."""
-    va = vectorizer or PaperVectorizer()
-    values = va.sequence(truth).values
-    ratio = va.projection_ratios(truth.positions, truth.confidence, truth.joint_set)
-    with np.errstate(invalid="ignore"):
-        return np.where(ratio >= DEFINED_RATIO, values, np.nan)
+    return _where_defined(*_angles_and_ratios(truth, vectorizer))
 
 
 def defined_truth(
@@ -187,11 +195,8 @@ def defined_truth(
 ) -> FloatArray:
     """The VA's angles of ``truth`` resampled onto ``n_out`` frames (``resample_index``), NaN where an angle
     is not defined enough to score (its resampled projection ratio below ``DEFINED_RATIO``)."""
-    va = vectorizer or PaperVectorizer()
-    values = resample_index(va.sequence(truth).values, n_out, shift=shift)
-    ratio = resample_index(va.projection_ratios(truth.positions, truth.confidence, truth.joint_set), n_out, shift)
-    with np.errstate(invalid="ignore"):
-        return np.where(ratio >= DEFINED_RATIO, values, np.nan)
+    values, ratio = _angles_and_ratios(truth, vectorizer)
+    return _where_defined(resample_index(values, n_out, shift=shift), resample_index(ratio, n_out, shift))
 
 
 def keraal_truth(sensor: SkeletonSequence, mocap_path: str | Path) -> tuple[FloatArray, dict[str, Any]]:
