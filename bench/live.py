@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from telearm.cli import build_pipeline
+from telearm.cli.options import PipelineSpec, build_pipeline
 from telearm.links.serial_link import SerialLink
 from telearm.pipeline import FrameResult, LiveSummary, run_live
 from telearm.sources.mediapipe_pose import MediaPipeSource
@@ -29,7 +29,7 @@ VIDEO = ROOT.parent / "shared" / "data" / "video" / "dumbells.mp4"
 
 
 def measure(video: Path, port: str, baud: int, every: int, filt: str) -> dict[str, float | int | str]:
-    pipe = build_pipeline(argparse.Namespace(robot="robots/telebot.toml", filter=filt, param=[]))
+    pipe = build_pipeline(PipelineSpec(filter=filt))
     src = MediaPipeSource(video, every=every)
     latency: list[float] = []
 

@@ -18,7 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from telearm.cli import DEMO_RECORDING, build_pipeline, main
+from telearm.cli import DEMO_RECORDING, main
+from telearm.cli.options import PipelineSpec, build_pipeline
 from telearm.filters import make_filter
 from telearm.formats import read_skeletons
 from telearm.pipeline import Pipeline
@@ -35,8 +36,7 @@ def per_frame_cost(filter_name: str, repeat: int) -> dict[str, float]:
     ``holt-joints`` is ``--joint-filter holt``: the SDK's smoothing on the joints, then no angle filter."""
     seq = read_skeletons(DEMO_RECORDING)
     if filter_name == "holt-joints":
-        ns = argparse.Namespace(robot=str(ROBOT), filter=None, param=[], joint_filter="holt", joint_param=[])
-        pipe = build_pipeline(ns)
+        pipe = build_pipeline(PipelineSpec(robot=str(ROBOT), filter="none", joint_filter="holt"))
     else:
         pipe = Pipeline(make_vectorizer("paper"), make_filter(filter_name), load_robot(ROBOT))
     frames = list(seq)

@@ -21,16 +21,18 @@ Safety, per servo, owned here and nowhere else:
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from telearm.angles import Angles, AngleSequence
 from telearm.filters.base import Filter, JointSmoother
-from telearm.protocols import make_encoder
-from telearm.servo import Robot, ServoCommand, ServoMap
+from telearm.protocols import WireProtocol, make_protocol
+from telearm.servo import Robot, ServoMap
+from telearm.servo_command import ServoCommand
 from telearm.skeleton import Skeleton, SkeletonSequence
 from telearm.vectorize.base import Vectorizer
 
@@ -124,7 +126,7 @@ class Pipeline:
         vectorizer: Vectorizer,
         filter_: Filter,
         robot: Robot,
-        encode: Callable[[Sequence[ServoCommand], bool], bytes] | None = None,
+        protocol: WireProtocol | None = None,
         joint_smoother: JointSmoother | None = None,
     ) -> None:
         self.joint_smoother = joint_smoother  # before the vectorizer, on joint positions (Kinect SDK style)
@@ -133,7 +135,8 @@ class Pipeline:
         self.robot = robot
         self.map = ServoMap(robot, vectorizer.channels)
         self.safety = Safety(self.map, robot.rest_after_s, robot.rest_speed)
-        self._encode = make_encoder(robot.protocol) if encode is None else encode
+        self.protocol = make_protocol(robot.protocol) if protocol is None else protocol
+        self._encode = self.protocol.encode
         self._nan_angles = np.full(len(vectorizer.channels), np.nan)
         self._zero_conf = np.zeros(len(vectorizer.channels))
 
@@ -210,7 +213,7 @@ class Pipeline:
 # -- the real-time loop ----------------------------------------------------------------------------------
 
 
-class ByteSink:
+class ByteSink(Protocol):
     """Anything the loop can write command lines to (a SerialLink, or a list in tests)."""
 
     def write(self, data: bytes) -> None: ...

@@ -17,26 +17,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from telearm.errors import TelearmError
+from telearm.protocols import PROTOCOLS
+from telearm.servo_command import ServoCommand
+
 FloatArray = NDArray[np.float64]
 
 
-class RobotFileError(ValueError):
+class RobotFileError(TelearmError, ValueError):
     """A robot file that cannot be used: names the file, the servo and the key."""
-
-
-@dataclass(frozen=True)
-class ServoCommand:
-    """One servo's target: degrees on the servo, the matching pulse width, and the ramp speed.
-
-    ``speed`` is in servo degrees per second (protocol v1); ``speed_us_per_s`` is the same speed as pulse
-    width change per second, for protocols that count in microseconds (SSC-32, Maestro). 0 means no limit.
-    """
-
-    servo_id: int
-    angle: float
-    pulse_us: float
-    speed: float
-    speed_us_per_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -205,8 +194,6 @@ def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
         if not 0.0 <= spec.speed <= 1000.0:
             raise RobotFileError(f"{file}: {where}: 'speed' must be 0..1000 deg/s (protocol v1)")
         servos.append(spec)
-    from telearm.protocols import PROTOCOLS
-
     protocol = str(head.get("protocol", "telearm-ascii"))
     if protocol not in PROTOCOLS:
         raise RobotFileError(

@@ -1,4 +1,4 @@
-"""The CLI subcommands, through their own parser entry."""
+"""The evaluation subcommands, through the telearm command."""
 
 from __future__ import annotations
 
@@ -6,7 +6,8 @@ import json
 
 import pytest
 
-from telearm.evaluation.commands import main, parse_params
+from telearm.cli import main
+from telearm.cli.options import parse_params
 
 
 def test_parse_params():

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from telearm.evaluation.commands import main
+from telearm.cli import main
 from telearm.evaluation.noise import preset
 from telearm.evaluation.runner import evaluate, run_scenario
 from telearm.evaluation.scenarios import make_scenario

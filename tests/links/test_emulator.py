@@ -11,7 +11,7 @@ import pytest
 from telearm.links.emulator import emulated_controller
 from telearm.links.serial_link import SerialLink
 from telearm.protocols.telearm_ascii import encode_batch, encode_status, encode_watchdog
-from telearm.servo import ServoCommand
+from telearm.servo_command import ServoCommand
 
 VECTORS = json.loads((Path(__file__).parents[1] / "vectors" / "protocol.json").read_text())
 

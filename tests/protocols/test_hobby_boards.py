@@ -6,10 +6,11 @@ import pytest
 
 from telearm.filters import make_filter
 from telearm.pipeline import Pipeline
-from telearm.protocols import make_encoder
-from telearm.protocols.maestro import MaestroEncoder, set_speed, set_target
+from telearm.protocols import make_protocol
+from telearm.protocols.maestro import Maestro, set_speed, set_target
 from telearm.protocols.ssc32 import encode_group
-from telearm.servo import RobotFileError, ServoCommand, parse_robot
+from telearm.servo import RobotFileError, parse_robot
+from telearm.servo_command import ServoCommand
 from telearm.vectorize import PaperVectorizer
 
 
@@ -28,7 +29,7 @@ def test_maestro_manual_examples() -> None:
     # 0x87 0x05 0x0C 0x01 (140 x 0.25 us / 10 ms = 3.5 us/ms).
     assert set_target(2, 1500.0) == bytes([0x84, 0x02, 0x70, 0x2E])
     assert set_speed(5, 140) == bytes([0x87, 0x05, 0x0C, 0x01])
-    enc = MaestroEncoder()
+    enc = Maestro().encode
     first = enc([ServoCommand(5, 90.0, 1500.0, 0.0, 3500.0)])
     assert first == bytes([0x87, 0x05, 0x0C, 0x01, 0x84, 0x05, 0x70, 0x2E])
     # Same speed again: only the target is sent.
@@ -44,4 +45,4 @@ def test_robot_file_picks_the_protocol() -> None:
     with pytest.raises(RobotFileError, match="protocol"):
         parse_robot({"robot": {"protocol": "dynamixel"}, "servo": [{"id": 0, "angle": "a"}]})
     with pytest.raises(ValueError):
-        make_encoder("dynamixel")
+        make_protocol("dynamixel")

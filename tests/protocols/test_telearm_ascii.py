@@ -16,7 +16,7 @@ from telearm.protocols.telearm_ascii import (
     encode_status,
     parse_reply,
 )
-from telearm.servo import ServoCommand
+from telearm.servo_command import ServoCommand
 
 VECTORS = json.loads((Path(__file__).parents[1] / "vectors" / "protocol.json").read_text())
 IDS = frozenset(VECTORS["controller_config"]["ids"])

@@ -10,7 +10,7 @@ import pytest
 from mcap.reader import make_reader
 
 from telearm.formats import read_skeletons
-from telearm.servo import ServoCommand
+from telearm.servo_command import ServoCommand
 from telearm.skeleton import BLAZEPOSE, SkeletonSequence
 from telearm.sources.mcap_io import TOPICS, SessionWriter, read_session, write_sequence
 

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import argparse
 import signal
 import socket
 import subprocess
@@ -13,9 +12,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from telearm.cli import main
 from telearm.formats import read_skeletons
 from telearm.sources import load_recording, open_source
-from telearm.sources.commands import main
 from telearm.sources.mcap_io import read_session
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,22 +45,23 @@ def test_record_then_replay_gives_identical_frames_timing_and_bytes(tmp_path: Pa
     assert set(first.commands[-1].states) == {"rest"}
     assert any(c.commands for c in first.commands[:-1])
     # The same numbers as the batch pipeline computes.
-    from telearm.cli import build_pipeline
+    from telearm.cli.options import PipelineSpec, build_pipeline
 
-    ns = argparse.Namespace(robot="robots/telebot.toml", filter=None, param=[], joint_filter=None, joint_param=[])
-    batch = build_pipeline(ns).run_batch(seq)
+    batch = build_pipeline(PipelineSpec()).run_batch(seq)
     np.testing.assert_allclose(first.filtered.values, batch.filtered.values, rtol=1e-12, atol=1e-9)
     assert [c.line for c in first.commands[:-1]] == batch.data
 
 
-def test_convert_to_mcap_and_csv(tmp_path: Path) -> None:
+def test_convert_to_mcap_and_csv(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     seq = read_skeletons(RECORDING)
     assert main(["convert", "--input", str(RECORDING), "--out", str(tmp_path / "a.mcap")]) == 0
     assert main(["convert", "--input", str(tmp_path / "a.mcap"), "--out", str(tmp_path / "a.csv")]) == 0
     _same_frames(seq, load_recording(tmp_path / "a.mcap"))
     _same_frames(seq, read_skeletons(tmp_path / "a.csv"))
-    with pytest.raises(ValueError, match=r"\.mcap or \.csv"):
-        main(["convert", "--input", str(RECORDING), "--out", str(tmp_path / "a.txt")])
+    capsys.readouterr()
+    assert main(["convert", "--input", str(RECORDING), "--out", str(tmp_path / "a.txt")]) == 2
+    assert "--out must end in .mcap or .csv" in capsys.readouterr().err
+    assert not (tmp_path / "a.txt").exists()
 
 
 def test_open_source_specs(tmp_path: Path) -> None:
@@ -86,7 +86,7 @@ def test_record_from_udp_and_ctrl_c_finalizes_the_file(tmp_path: Path) -> None:
     port = _free_port()
     out = tmp_path / "udp.mcap"
     rec = subprocess.Popen(
-        [sys.executable, "-m", "telearm.sources.commands", "record", "--source", f"udp://127.0.0.1:{port}",
+        [sys.executable, "-m", "telearm.cli", "record", "--source", f"udp://127.0.0.1:{port}",
          "--out", str(out), "--quiet"],
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
     )  # fmt: skip

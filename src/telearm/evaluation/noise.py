@@ -134,7 +134,7 @@ class KinectNoise:
 
 #: Level that makes the paper's VA, unfiltered, score the paper's raw 73.6 % (V) on Fig. 6 Alpha under
 #: ``paper_accuracy`` (the L1 reading, docs/metrics.md) averaged over calibration seeds 0-4.
-#: Calibrated by ``python -m telearm.evaluation.commands eval calibrate noise`` (docs/paper.md).
+#: Calibrated by ``telearm eval calibrate noise`` (docs/paper.md).
 #: Source of the target: Waddell et al., Section V, raw accuracy 73.6 %.
 PAPER_LEVEL = 4.884
 

@@ -21,9 +21,9 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from telearm.evaluation.calibrate import PAPER_LKF_ACCURACY, PAPER_LKF_LAG_FRAMES, PAPER_RAW_ACCURACY
-from telearm.evaluation.commands import TABLE_KEYS
 from telearm.evaluation.noise import preset
 from telearm.evaluation.runner import SPLITS, evaluate, run_scenario
+from telearm.evaluation.tables import TABLE_KEYS
 
 ROOT = Path(__file__).resolve().parents[3]
 PROJECT_KERAAL = ROOT / "data" / "keraal"

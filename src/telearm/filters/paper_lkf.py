@@ -54,7 +54,7 @@ class PaperLKF(Filter):
         minDetect: float = PAPER_MIN_DETECT,
         # ExpM, Err, window: calibrated on Fig. 6 Alpha, `paper` noise, train seeds 0-4, maximising the paper
         # accuracy (l1 reading); docs/paper.md "Evaluation readings". Command that calibrates them:
-        # python -m telearm.evaluation.commands eval calibrate lkf
+        # telearm eval calibrate lkf
         ExpM: float = 4.0,
         Err: float = 0.25,
         window: int = 80,

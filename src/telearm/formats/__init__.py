@@ -8,11 +8,13 @@ expected. Formats, units and decisions are documented in docs/formats.md.
 
 from __future__ import annotations
 
+import os
 import re
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from telearm.errors import SourceNotFoundError
 from telearm.formats._common import PathArg
 from telearm.formats.csv_generic import read_csv, write_csv
 from telearm.formats.dhp19 import read_dhp19
@@ -100,9 +102,16 @@ def read_skeletons(path: PathArg, format: str | None = None, **options: Any) -> 
 
     ``options`` go to the reader (e.g. ``frame_rate=`` for the files without timestamps).
     """
+    p = Path(path)
+    if p.is_dir():
+        raise FormatError(path, "path", "a recording file", "a directory")
+    if not p.exists():
+        raise SourceNotFoundError(f"{path}: no such recording")
+    if not os.access(p, os.R_OK):
+        raise FormatError(path, "path", "a readable file", "no read permission")
     name = detect_format(path) if format is None else _normalise(format)
     if name not in _READERS:
-        raise ValueError(f"unknown format {format!r}: expected one of {', '.join(FORMATS)}")
+        raise FormatError(path, f"unknown format {format!r}", f"one of {', '.join(FORMATS)}", "no such reader")
     return _READERS[name](path, **options)
 
 

@@ -1,7 +1,7 @@
 """The one error every reader raises for a bad file.
 
 A bad recording must stop at load time with enough detail to fix it by hand, never become a partial or
-silently wrong sequence (DESIGN.md, "Rules of the house"). So the message always has the same three parts:
+silently wrong sequence (docs/design.md, "Rules of the house"). So the message always has the same three parts:
 the file, where in it (line, row, frame or field), and what was expected against what was found, e.g.
 ``a01_s01_e01_skeleton3D.txt line 41: expected 4 numbers "x y z confidence", found 3``.
 """
@@ -10,8 +10,10 @@ from __future__ import annotations
 
 from os import PathLike
 
+from telearm.errors import TelearmError
 
-class FormatError(ValueError):
+
+class FormatError(TelearmError, ValueError):
     """A malformed or unreadable recording. Subclasses ValueError so generic callers can catch it."""
 
     def __init__(self, path: str | PathLike[str], where: str, expected: str, found: str) -> None:

@@ -1,7 +1,8 @@
 """The host's end of a serial link, over pyserial: write command lines, collect the controller's replies.
 
 Replies are read on a background thread so a slow or silent controller never blocks the real-time loop;
-the link counts what came back (OK, ERR by code, EVT) for the loop's status and summary.
+the link counts what came back (OK, ERR by code, EVT) for the loop's status and summary. The link carries
+bytes; what a reply line means is the protocol's business, so it takes its parser from the protocol.
 """
 
 from __future__ import annotations
@@ -13,18 +14,22 @@ from collections import Counter, deque
 
 import serial
 
-from telearm.protocols.telearm_ascii import Reply, parse_reply
+from telearm.errors import LinkError
+from telearm.protocols import Reply, WireProtocol, make_protocol
 
 
 class SerialLink:
     """A serial port carrying protocol lines. Works with a USB adapter, a pty or any pyserial URL."""
 
-    def __init__(self, port: str, baud: int = 115200, timeout: float = 0.05) -> None:
+    def __init__(
+        self, port: str, baud: int = 115200, timeout: float = 0.05, protocol: WireProtocol | None = None
+    ) -> None:
         try:
             self._port = serial.serial_for_url(port, baudrate=baud, timeout=timeout, write_timeout=1.0)
         except (serial.SerialException, ValueError) as e:
-            raise ConnectionError(f"cannot open serial port {port}: {e}") from None
+            raise LinkError(f"cannot open serial port {port}: {e}") from None
         self.name = port
+        self.protocol = make_protocol("telearm-ascii") if protocol is None else protocol
         self.bytes_written = 0
         self.counts: Counter[str] = Counter()
         self.bad_replies = 0
@@ -38,7 +43,7 @@ class SerialLink:
         try:
             self._port.write(data)
         except serial.SerialException as e:
-            raise ConnectionError(f"serial port {self.name}: write failed: {e}") from None
+            raise LinkError(f"serial port {self.name}: write failed: {e}") from None
         self.bytes_written += len(data)
 
     def _read_loop(self) -> None:
@@ -53,9 +58,11 @@ class SerialLink:
             if not line:
                 continue
             try:
-                reply = parse_reply(line)
+                reply = self.protocol.parse_reply(line)
             except ValueError:
                 self.bad_replies += 1
+                continue
+            if reply is None:
                 continue
             with self._lock:
                 self._replies.append(reply)

@@ -1,4 +1,4 @@
-"""Commands -> bytes, one module per controller protocol; ``make_encoder(name)`` picks one for a robot file.
+"""Commands -> bytes, one module per controller protocol; ``make_protocol(name)`` picks one for a robot file.
 
 * ``telearm-ascii``: the paper's ``<servo id + angle + speed>`` made exact (docs/protocol.md, our firmware);
 * ``ssc32``: Lynxmotion SSC-32 / SSC-32U command groups;
@@ -7,28 +7,27 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
-from typing import TYPE_CHECKING
+from collections.abc import Callable
 
-if TYPE_CHECKING:  # servo.py validates protocol names against PROTOCOLS, so no runtime import back
-    from telearm.servo import ServoCommand
+from telearm.protocols.base import ChannelState, Reply, WireProtocol
+from telearm.protocols.maestro import Maestro
+from telearm.protocols.ssc32 import Ssc32
+from telearm.protocols.telearm_ascii import TelearmAscii
 
-Encoder = Callable[[Sequence["ServoCommand"], bool], bytes]
-PROTOCOLS = ("telearm-ascii", "ssc32", "maestro")
+__all__ = ["PROTOCOLS", "ChannelState", "Reply", "WireProtocol", "make_protocol"]
+
+#: Every protocol a robot file can name, by that name. Each call makes a fresh object (some keep state).
+PROTOCOLS: dict[str, Callable[[], WireProtocol]] = {
+    "telearm-ascii": TelearmAscii,
+    "ssc32": Ssc32,
+    "maestro": Maestro,
+}
 
 
-def make_encoder(name: str) -> Encoder:
-    """A fresh encoder for protocol ``name`` (some keep state, e.g. the Maestro's last speeds)."""
-    if name == "telearm-ascii":
-        from telearm.protocols.telearm_ascii import encode_batch
-
-        return encode_batch
-    if name == "ssc32":
-        from telearm.protocols.ssc32 import encode_group
-
-        return encode_group
-    if name == "maestro":
-        from telearm.protocols.maestro import MaestroEncoder
-
-        return MaestroEncoder()
-    raise ValueError(f"unknown protocol {name!r}; known: {', '.join(PROTOCOLS)}")
+def make_protocol(name: str) -> WireProtocol:
+    """A fresh protocol object for ``name``; ValueError naming the known ones otherwise."""
+    try:
+        factory = PROTOCOLS[name]
+    except KeyError:
+        raise ValueError(f"unknown protocol {name!r}; known: {', '.join(PROTOCOLS)}") from None
+    return factory()

@@ -10,11 +10,13 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from telearm.servo import ServoCommand
+from telearm.protocols.base import Reply
+from telearm.servo_command import ServoCommand
 
 SET_TARGET = 0x84
 SET_SPEED = 0x87
 MAX_TARGET = (1 << 14) - 1  # 14 bits in two 7-bit data bytes
+MAX_CHANNEL = 23  # the largest Maestro (Mini Maestro 24-channel)
 
 
 def _seven_bit_pair(value: int) -> bytes:
@@ -23,7 +25,7 @@ def _seven_bit_pair(value: int) -> bytes:
 
 def set_target(channel: int, pulse_us: float) -> bytes:
     quarters = round(pulse_us * 4)
-    if not 0 <= quarters <= MAX_TARGET or not 0 <= channel <= 23:
+    if not 0 <= quarters <= MAX_TARGET or not 0 <= channel <= MAX_CHANNEL:
         raise ValueError(f"Maestro target {pulse_us} us on channel {channel} is out of range")
     return bytes([SET_TARGET, channel]) + _seven_bit_pair(quarters)
 
@@ -34,14 +36,25 @@ def set_speed(channel: int, units: int) -> bytes:
     return bytes([SET_SPEED, channel]) + _seven_bit_pair(units)
 
 
-class MaestroEncoder:
-    """Stateful encoder: remembers each channel's last speed so it is sent only when it changes."""
+class Maestro:
+    """The compact protocol as a :class:`~telearm.protocols.base.WireProtocol`. Keeps each channel's last
+    speed so it is sent only when it changes: use one object per link."""
+
+    name = "maestro"
+    max_id = MAX_CHANNEL
+    has_checksum = False
 
     def __init__(self) -> None:
         self._speed: dict[int, int] = {}
 
-    def __call__(self, commands: Sequence[ServoCommand], with_checksum: bool = False) -> bytes:
-        if with_checksum:
+    def status_query(self, checksum: bool = False) -> bytes | None:
+        return None
+
+    def parse_reply(self, line: bytes) -> Reply | None:
+        return None
+
+    def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
+        if checksum:
             raise ValueError("the Maestro compact protocol is used without CRC")
         out = bytearray()
         for c in commands:

@@ -10,7 +10,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from telearm.servo import ServoCommand
+from telearm.protocols.base import Reply
+from telearm.servo_command import ServoCommand
 
 MAX_CHANNEL = 31  # SSC-32U user guide: channels 0 to 31
 
@@ -28,3 +29,20 @@ def encode_group(commands: Sequence[ServoCommand], with_checksum: bool = False) 
             part += f"S{max(1, round(c.speed_us_per_s))}"
         parts.append(part)
     return ("".join(parts) + "\r").encode("ascii")
+
+
+class Ssc32:
+    """The SSC-32 command groups as a :class:`~telearm.protocols.base.WireProtocol`: no replies to moves."""
+
+    name = "ssc32"
+    max_id = MAX_CHANNEL
+    has_checksum = False
+
+    def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
+        return encode_group(commands, checksum)
+
+    def status_query(self, checksum: bool = False) -> bytes | None:
+        return None
+
+    def parse_reply(self, line: bytes) -> Reply | None:
+        return None

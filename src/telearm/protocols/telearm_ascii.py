@@ -12,7 +12,10 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import reduce
 
-from telearm.servo import ServoCommand
+from telearm.protocols.base import ChannelState, Reply
+from telearm.servo_command import ServoCommand
+
+__all__ = ["ChannelState", "Reply", "TelearmAscii", "encode_batch", "parse_reply"]
 
 PROTOCOL_VERSION = 1
 MAX_LINE = 255  # bytes before the LF
@@ -287,23 +290,6 @@ def _check_frame(body: bytes, cs: bytes | None, ids: frozenset[int]) -> tuple[st
 # Host side: replies
 
 
-@dataclass(frozen=True)
-class ChannelState:
-    servo_id: int
-    current: float
-    target: float
-    attached: bool
-
-
-@dataclass(frozen=True)
-class Reply:
-    kind: str  # "OK", "ERR", "POS", "VER", "EVT"
-    count: int = 0
-    code: str = ""
-    channels: tuple[ChannelState, ...] = ()
-    text: str = ""
-
-
 def parse_reply(line: bytes | str) -> Reply:
     """One controller line (without or with its LF). Raises ValueError on a line outside the grammar."""
     text = (line.decode("ascii", "replace") if isinstance(line, bytes) else line).rstrip("\r\n")
@@ -326,3 +312,20 @@ def parse_reply(line: bytes | str) -> Reply:
                 raise ValueError(f"bad POS entry {item!r} in {text!r}") from None
         return Reply("POS", channels=tuple(states), text=text)
     raise ValueError(f"not a controller reply: {text!r}")
+
+
+class TelearmAscii:
+    """Our firmware's protocol as a :class:`~telearm.protocols.base.WireProtocol`."""
+
+    name = "telearm-ascii"
+    max_id = 99
+    has_checksum = True
+
+    def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
+        return encode_batch(commands, checksum)
+
+    def status_query(self, checksum: bool = False) -> bytes | None:
+        return encode_status(checksum)
+
+    def parse_reply(self, line: bytes) -> Reply | None:
+        return parse_reply(line)

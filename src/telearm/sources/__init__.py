@@ -6,6 +6,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from telearm.errors import ParameterError, SourceNotFoundError
 from telearm.skeleton import Skeleton, SkeletonSequence
 
 SOURCE_SPECS = "udp://host:port, webcam:N, video:path, openni:[file.oni], file:path (or a plain recording path)"
@@ -42,7 +43,7 @@ def open_source(spec: str, **options: Any) -> Iterable[Skeleton]:
         from telearm.sources.mediapipe_pose import MediaPipeSource
 
         if kind == "webcam" and not rest.isdigit():
-            raise ValueError(f"expected webcam:N with N a camera index, got {spec!r}")
+            raise ParameterError(f"expected webcam:N with N a camera index, got {spec!r}")
         device: int | str = int(rest) if kind == "webcam" else rest
         keep = {k: v for k, v in options.items() if k in ("model", "every", "max_frames")}
         return MediaPipeSource(device, **keep)
@@ -50,7 +51,7 @@ def open_source(spec: str, **options: Any) -> Iterable[Skeleton]:
         from telearm.sources.openni_nite import NiteSource
 
         if rest and not Path(rest).is_file():
-            raise FileNotFoundError(f"OpenNI recording {rest} not found")
+            raise SourceNotFoundError(f"OpenNI recording {rest} not found")
         return NiteSource(rest or None, **{k: v for k, v in options.items() if k in ("max_frames",)})
     path = rest if kind == "file" else spec
     from telearm.sources.replay import replay

@@ -30,7 +30,7 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 from telearm.angles import AngleSequence
-from telearm.servo import ServoCommand
+from telearm.servo_command import ServoCommand
 from telearm.skeleton import JOINT_SETS, JointSet, Skeleton, SkeletonSequence
 
 SKELETON, RAW, FILTERED, COMMANDS = "/skeleton", "/angles/raw", "/angles/filtered", "/servo/commands"

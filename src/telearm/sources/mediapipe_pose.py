@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from telearm.errors import ExtraMissingError, SourceError, SourceNotFoundError
 from telearm.skeleton import BLAZEPOSE, Skeleton
 
 FloatArray = NDArray[np.float64]
@@ -44,7 +45,7 @@ def _import() -> tuple[Any, Any]:
         import cv2
         import mediapipe as mp
     except ImportError as e:
-        raise ImportError(f"{INSTALL_HINT} ({e})") from e
+        raise ExtraMissingError(f"{INSTALL_HINT} ({e})") from e
     return mp, cv2
 
 
@@ -77,7 +78,7 @@ class _Estimator:
             )
         else:
             if not Path(model).is_file():
-                raise FileNotFoundError(f"MediaPipe model {model} not found")
+                raise SourceNotFoundError(f"MediaPipe model {model} not found")
             from mediapipe.tasks.python import BaseOptions
             from mediapipe.tasks.python.vision import PoseLandmarker, PoseLandmarkerOptions, RunningMode
 
@@ -113,7 +114,7 @@ def estimate_image(image: str | Path | NDArray[np.uint8], model: str | Path | No
     try:
         bgr = est.cv2.imread(str(image)) if isinstance(image, str | Path) else image
         if bgr is None:
-            raise FileNotFoundError(f"cannot read image {image}")
+            raise SourceNotFoundError(f"cannot read image {image}")
         lms = est(est.cv2.cvtColor(bgr, est.cv2.COLOR_BGR2RGB), 0.0)
     finally:
         est.close()
@@ -143,7 +144,7 @@ class MediaPipeSource:
         self.max_frames = max_frames
         self.is_camera = isinstance(device, int)
         if not self.is_camera and not Path(device).is_file():
-            raise FileNotFoundError(f"video {device} not found")
+            raise SourceNotFoundError(f"video {device} not found")
         self.last_capture = float("nan")
         self.frames_read = 0
         self.frames_estimated = 0
@@ -158,7 +159,7 @@ class MediaPipeSource:
         cv2 = self.cv2
         cap = cv2.VideoCapture(self.device if self.is_camera else str(self.device))
         if not cap.isOpened():
-            raise ConnectionError(f"cannot open {'camera' if self.is_camera else 'video'} {self.device}")
+            raise SourceError(f"cannot open {'camera' if self.is_camera else 'video'} {self.device}")
         fps = cap.get(cv2.CAP_PROP_FPS) or 30.0
         est = _Estimator(self.model, video=True)
         t0: float | None = None

@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from telearm.errors import ExtraMissingError, SourceError
 from telearm.skeleton import NITE2, Skeleton
 
 FloatArray = NDArray[np.float64]
@@ -55,7 +56,7 @@ def _import() -> tuple[Any, Any]:
     try:
         from openni import nite2, openni2
     except ImportError as e:
-        raise ImportError(f"{INSTALL_HINT} ({e})") from e
+        raise ExtraMissingError(f"{INSTALL_HINT} ({e})") from e
     return openni2, nite2
 
 
@@ -112,13 +113,13 @@ class NiteSource:
         try:
             self.nite2.initialize()
         except Exception as e:  # the bindings' InitializationError lists every path they tried
-            raise ImportError(f"OpenNI2/NiTE2 runtime not found: {e}\n{RUNTIME_HINT}") from e
+            raise ExtraMissingError(f"OpenNI2/NiTE2 runtime not found: {e}\n{RUNTIME_HINT}") from e
         try:
             dev = self.openni2.Device.open_file(device) if device else self.openni2.Device.open_any()
             self.tracker = self.nite2.UserTracker(dev)
         except Exception as e:
             what = f"recording {device}" if device else "OpenNI device"
-            raise ConnectionError(f"cannot open the {what}: {e}") from e
+            raise SourceError(f"cannot open the {what}: {e}") from e
         self._device = dev
 
     def stop(self) -> None:

@@ -1,7 +1,6 @@
-"""The evaluation's command-line subcommands: ``eval scenario|pair|file|calibrate`` and ``report``.
+"""``telearm eval scenario|pair|file|readings|calibrate`` and ``telearm report``.
 
-``telearm.cli`` calls :func:`register`; ``python -m telearm.evaluation.commands ...`` runs the same parser on
-its own. Tables go to the terminal, ``--json`` writes the full result for scripts, progress goes to stderr.
+Tables go to the terminal, ``--json`` writes the full result for scripts, progress goes to stderr.
 """
 
 from __future__ import annotations
@@ -10,52 +9,12 @@ import argparse
 import json
 import sys
 import time
-from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from telearm.cli.options import EVAL_DEFAULT_FILTER, check_filter_params, parse_params, resolve_smoothing
+from telearm.evaluation.tables import format_table
 from telearm.filters import smoothing_label as label
-
-#: Metrics shown in terminal tables (every metric is in the JSON).
-TABLE_KEYS = (
-    "paper_l1", "paper_area", "paper_overlap", "strict_accuracy", "mae_deg", "rmse_deg",
-    "lag_xcorr_frames", "xcorr_peak", "lag_ramp_frames", "jitter_deg", "jitter_residual_deg", "overshoot_mean_deg",
-    "excursion_max_deg", "n_nan",
-)  # fmt: skip
-
-
-def parse_params(items: Sequence[str] | None) -> dict[str, Any]:
-    """``k=v`` pairs; values parsed as int, float, or kept as text."""
-    out: dict[str, Any] = {}
-    for item in items or ():
-        if "=" not in item:
-            raise SystemExit(f"--param expects k=v, got {item!r}")
-        k, v = item.split("=", 1)
-        for cast in (int, float):
-            try:
-                out[k] = cast(v)
-                break
-            except ValueError:
-                continue
-        else:
-            out[k] = v
-    return out
-
-
-def _fmt(v: Any) -> str:
-    if isinstance(v, float):
-        return "nan" if v != v else f"{v:.3f}"
-    return str(v)
-
-
-def format_table(rows: Mapping[str, Mapping[str, float]], keys: Sequence[str] = TABLE_KEYS) -> str:
-    """A plain-text table: one row per entry of ``rows``, one column per key."""
-    keys = [k for k in keys if any(k in r for r in rows.values())]
-    head = ["", *keys]
-    body = [[name, *(_fmt(r.get(k, float("nan"))) for k in keys)] for name, r in rows.items()]
-    widths = [max(len(str(x[i])) for x in [head, *body]) for i in range(len(head))]
-    lines = ["  ".join(str(c).rjust(w) for c, w in zip(row, widths, strict=True)) for row in [head, *body]]
-    return "\n".join(lines)
 
 
 def _progress(msg: str) -> None:
@@ -76,13 +35,14 @@ def _write_json(path: str | None, data: Any) -> None:
 def _smoothing(a: argparse.Namespace) -> dict[str, Any]:
     """The evaluated smoothing from ``--filter``/``--param``/``--joint-filter``/``--joint-param``: the paper's
     LKF unless told otherwise; ``--joint-filter`` given alone runs no angle filter after it (as in the CLI)."""
-    joint = getattr(a, "joint_filter", None) or "none"
-    name = a.filter if a.filter is not None else ("none" if joint != "none" else "paper-lkf")
+    name, joint = resolve_smoothing(a.filter, getattr(a, "joint_filter", None), EVAL_DEFAULT_FILTER)
+    params = parse_params(a.param)
+    check_filter_params(name, params)
     return {
         "filter_name": name,
-        "params": parse_params(a.param),
+        "params": params,
         "joint_filter": joint,
-        "joint_params": parse_params(getattr(a, "joint_param", None)),
+        "joint_params": parse_params(getattr(a, "joint_param", None), "--joint-param"),
     }
 
 
@@ -176,8 +136,10 @@ def _cmd_readings(a: argparse.Namespace) -> int:
 def _cmd_report(a: argparse.Namespace) -> int:
     from telearm.evaluation.report import write_report
 
-    name = a.filter or "paper-lkf"
-    path = write_report(a.out, progress=_progress, filter_name=name, params=parse_params(a.param))
+    name = a.filter or EVAL_DEFAULT_FILTER
+    params = parse_params(a.param)
+    check_filter_params(name, params)
+    path = write_report(a.out, progress=_progress, filter_name=name, params=params)
     print(f"wrote {path}")
     return 0
 
@@ -241,14 +203,3 @@ def register(subparsers: Any) -> None:
     rp.add_argument("--filter", default="paper-lkf")
     rp.add_argument("--param", action="append", metavar="K=V")
     rp.set_defaults(func=_cmd_report)
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m telearm.evaluation.commands")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return int(args.func(args))
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -1,6 +1,6 @@
 """``telearm record``, ``telearm replay`` and ``telearm convert``: live sources and MCAP sessions.
 
-``telearm.cli`` calls :func:`register` with its subparsers. Ctrl-C during ``record``/``replay`` ends the
+Ctrl-C during ``record``/``replay`` ends the
 source at the next frame: the loop sends the rest pose and the MCAP file is finalized (a second Ctrl-C
 interrupts at once; the loop still sends the rest pose).
 """
@@ -17,6 +17,9 @@ from typing import Any
 
 import numpy as np
 
+from telearm.cli.options import PipelineSpec, add_pipeline_options, build_pipeline, positive_baud, spec_from_args
+from telearm.errors import ParameterError
+from telearm.links.serial_link import SerialLink
 from telearm.pipeline import FrameResult, LiveSummary, Pipeline, run_live
 from telearm.skeleton import Skeleton
 from telearm.sources import SOURCE_SPECS, load_recording, open_source
@@ -67,30 +70,35 @@ def record_frame(writer: SessionWriter, r: FrameResult) -> None:
 
 
 @contextlib.contextmanager
-def _link(port: str | None, baud: int) -> Iterator[tuple[Any, str]]:
-    from telearm.links.serial_link import SerialLink
-
+def _link(port: str | None, baud: int, pipe: Pipeline) -> Iterator[tuple[SerialLink, str]]:
     if port:
-        with SerialLink(port, baud) as link:
+        with SerialLink(port, baud, protocol=pipe.protocol) as link:
             yield link, port
         return
     from telearm.links.emulator import emulated_controller
 
-    with emulated_controller() as (path, _ctl), SerialLink(path, baud) as link:
+    with emulated_controller() as (path, _ctl), SerialLink(path, baud, protocol=pipe.protocol) as link:
         yield link, "emulated controller"
 
 
 def _session(
-    args: argparse.Namespace, pipe: Pipeline, source: Any, frames: Iterable[Skeleton], out: str | None
+    args: argparse.Namespace,
+    spec: PipelineSpec,
+    pipe: Pipeline,
+    source: Any,
+    frames: Iterable[Skeleton],
+    out: str | None,
 ) -> int:
     status = LiveStatus(0, source, args.quiet)
-    from telearm.cli import resolve_smoothing
-
-    angle_filter, joint_filter = resolve_smoothing(args)
-    meta = {"source": args.source_name, "robot": args.robot, "filter": angle_filter, "joint_filter": joint_filter}
+    meta = {
+        "source": args.source_name,
+        "robot": spec.robot,
+        "filter": spec.filter,
+        "joint_filter": spec.joint_filter,
+    }
     with contextlib.ExitStack() as stack:
         writer = stack.enter_context(SessionWriter(out, meta)) if out else None
-        link, name = stack.enter_context(_link(args.port, args.baud))
+        link, name = stack.enter_context(_link(args.port, args.baud, pipe))
         flag = stack.enter_context(_graceful_interrupt(source))
 
         def on_frame(r: FrameResult, s: LiveSummary) -> None:
@@ -120,14 +128,18 @@ def _session(
     return 0
 
 
-def _pipeline(args: argparse.Namespace) -> Pipeline:
-    from telearm.cli import build_pipeline
-
-    return build_pipeline(args)
+def _pipeline(args: argparse.Namespace) -> tuple[PipelineSpec, Pipeline]:
+    spec = spec_from_args(args)
+    pipe = build_pipeline(spec)
+    if not pipe.filter.causal:
+        raise ParameterError(
+            f"filter {pipe.filter.name!r} is an offline smoother; a live run needs a causal filter"
+        )
+    return spec, pipe
 
 
 def cmd_record(args: argparse.Namespace) -> int:
-    pipe = _pipeline(args)
+    spec, pipe = _pipeline(args)
     opts: dict[str, Any] = {"speed": args.speed, "format": args.format, "every": args.every}
     if args.model:
         opts["model"] = args.model
@@ -138,7 +150,7 @@ def cmd_record(args: argparse.Namespace) -> int:
     frames: Iterable[Skeleton] = source
     if args.duration:
         frames = _for_seconds(source, args.duration)
-    return _session(args, pipe, source, frames, args.out)
+    return _session(args, spec, pipe, source, frames, args.out)
 
 
 def _for_seconds(frames: Iterable[Skeleton], seconds: float) -> Iterator[Skeleton]:
@@ -158,9 +170,9 @@ def cmd_replay(args: argparse.Namespace) -> int:
     seq = load_recording(args.session, "mcap" if args.session.endswith(".mcap") else None)
     args.source_name = f"{args.session} ({len(seq)} frames)"
     args.source = args.session
-    pipe = _pipeline(args)
+    spec, pipe = _pipeline(args)
     frames = replay(seq, args.speed)
-    return _session(args, pipe, frames, frames, args.out)
+    return _session(args, spec, pipe, frames, frames, args.out)
 
 
 def cmd_convert(args: argparse.Namespace) -> int:
@@ -175,18 +187,15 @@ def cmd_convert(args: argparse.Namespace) -> int:
 
         write_csv(out, seq)
     else:
-        raise ValueError(f"--out must end in .mcap or .csv, got {args.out}")
+        raise ParameterError(f"--out must end in .mcap or .csv, got {args.out}")
     print(f"{len(seq)} frames ({seq.joint_set.name}) from {args.input} -> {out}")
     return 0
 
 
 def _pipeline_options(p: argparse.ArgumentParser) -> None:
-    from telearm.cli import DEFAULT_ROBOT, add_filter_options
-
-    p.add_argument("--robot", default=DEFAULT_ROBOT, help="robot description TOML (default: %(default)s)")
-    add_filter_options(p)
+    add_pipeline_options(p)
     p.add_argument("--port", default=None, help="serial port (default: an emulated controller on a pty)")
-    p.add_argument("--baud", type=int, default=115200)
+    p.add_argument("--baud", type=positive_baud, default=115200)
     p.add_argument("--quiet", action="store_true", help="no live status line")
 
 
@@ -216,15 +225,3 @@ def register(sub: Any) -> None:
     p.add_argument("--format", default=None, help="input format (default: guessed from the file)")
     p.add_argument("--out", required=True, help="output .mcap or .csv")
     p.set_defaults(func=cmd_convert)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m telearm.sources.commands ...``: the same commands without the rest of the CLI."""
-    parser = argparse.ArgumentParser(prog="telearm")
-    register(parser.add_subparsers(dest="command", required=True))
-    args = parser.parse_args(argv)
-    return int(args.func(args) or 0)
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

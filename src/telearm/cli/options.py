@@ -1,0 +1,198 @@
+"""What every pipeline command takes from its command line, parsed once into typed values.
+
+``--param KEY=VALUE`` is read the same way everywhere (the live commands, evaluation, the bench): JSON
+scalars (``3``, ``2.5``, ``true``, ``false``, ``null``), anything else as text; then checked against the
+filter's own signature so a typo or a wrong type is a clear error at start, not a traceback mid-run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import inspect
+import json
+import types
+import typing
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from telearm.errors import ParameterError
+from telearm.filters import FILTERS, filter_class, make_filter, make_joint_smoother, smoothing_label
+from telearm.pipeline import Pipeline
+from telearm.servo import load_robot
+from telearm.vectorize import make_vectorizer
+
+ParamValue = bool | int | float | str | None
+
+REPO = Path(__file__).resolve().parents[3]
+DEFAULT_ROBOT = "robots/telebot.toml"
+#: telearm's default smoothing: the angle filter, and the joint stage before the VA (off; docs/filters.md says
+#: why).
+DEFAULT_FILTER, DEFAULT_JOINT_FILTER = "telearm", "none"
+#: What evaluation compares against when no filter is named: the paper's own filter.
+EVAL_DEFAULT_FILTER = "paper-lkf"
+
+
+def parse_value(text: str) -> ParamValue:
+    """A JSON scalar (number, true, false, null) where the text is one, else the text itself."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        return text
+    if isinstance(value, bool | int | float | str) or value is None:
+        return value
+    raise ParameterError(f"expected a number, true, false, null or text, got {text!r}")
+
+
+def parse_params(pairs: Iterable[str] | None, option: str = "--param") -> dict[str, ParamValue]:
+    """``KEY=VALUE`` pairs as typed values; a pair without ``=`` or a key given twice is an error."""
+    out: dict[str, ParamValue] = {}
+    for pair in pairs or ():
+        key, sep, text = pair.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ParameterError(f"{option} expects KEY=VALUE, got {pair!r}")
+        if key in out:
+            raise ParameterError(f"{option} {key} is given twice")
+        out[key] = parse_value(text.strip())
+    return out
+
+
+def _accepts(hint: Any, value: ParamValue) -> bool:
+    """Whether ``value`` fits the type hint of a filter parameter (an int is a fine float, a bool is not)."""
+    if hint is inspect.Parameter.empty or hint is Any:
+        return True
+    origin = typing.get_origin(hint)
+    if origin is typing.Union or origin is types.UnionType:
+        return any(_accepts(h, value) for h in typing.get_args(hint))
+    if origin is typing.Literal:
+        return value in typing.get_args(hint)
+    if hint is type(None):
+        return value is None
+    if hint is float:
+        return isinstance(value, int | float) and not isinstance(value, bool)
+    if hint is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if isinstance(hint, type):
+        return isinstance(value, hint)
+    return True
+
+
+def check_filter_params(name: str, params: dict[str, ParamValue]) -> None:
+    """Every key a parameter of filter ``name``, every value of its type; ParameterError otherwise."""
+    cls = filter_class(name)
+    hints = typing.get_type_hints(cls.__init__)
+    sig = inspect.signature(cls.__init__)
+    known = [p for p in sig.parameters if p != "self"]
+    for key, value in params.items():
+        if key not in known:
+            raise ParameterError(
+                f"filter {name!r} has no parameter {key!r}; it takes: {', '.join(known) or 'none'}"
+            )
+        hint = hints.get(key, inspect.Parameter.empty)
+        if not _accepts(hint, value):
+            want = getattr(hint, "__name__", None) or str(hint).replace("typing.", "")
+            raise ParameterError(f"filter {name!r}: --param {key}={json.dumps(value)} must be {want}")
+
+
+@dataclass(frozen=True)
+class PipelineSpec:
+    """A pipeline as the user asked for it: robot file, angle filter and joint stage, with their parameters."""
+
+    robot: str = DEFAULT_ROBOT
+    filter: str = DEFAULT_FILTER
+    params: dict[str, ParamValue] = field(default_factory=dict)
+    joint_filter: str = DEFAULT_JOINT_FILTER
+    joint_params: dict[str, ParamValue] = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        return smoothing_label(self.filter, self.joint_filter)
+
+
+def resolve_smoothing(
+    filter_name: str | None, joint_filter: str | None, default: str = DEFAULT_FILTER
+) -> tuple[str, str]:
+    """(angle filter, joint smoother) from ``--filter`` and ``--joint-filter``: neither given -> ``default``
+    and no joint stage; one given -> that one alone (``--filter paper-lkf`` is the paper's pipeline); both ->
+    both."""
+    if filter_name is None and joint_filter is None:
+        return default, DEFAULT_JOINT_FILTER
+    return (filter_name or "none"), (joint_filter or "none")
+
+
+def spec_from_args(args: argparse.Namespace, default_filter: str = DEFAULT_FILTER) -> PipelineSpec:
+    """The :class:`PipelineSpec` of a parsed command line (the options :func:`add_pipeline_options` adds)."""
+    f, j = resolve_smoothing(getattr(args, "filter", None), getattr(args, "joint_filter", None), default_filter)
+    params = parse_params(getattr(args, "param", None))
+    check_filter_params(f, params)
+    return PipelineSpec(
+        robot=getattr(args, "robot", DEFAULT_ROBOT) or DEFAULT_ROBOT,
+        filter=f,
+        params=params,
+        joint_filter=j,
+        joint_params=parse_params(getattr(args, "joint_param", None), "--joint-param"),
+    )
+
+
+def robot_path(arg: str) -> Path:
+    """A robot file as given, or relative to the project (so the default works from any directory)."""
+    p = Path(arg)
+    return p if p.exists() or p.is_absolute() else REPO / p
+
+
+def build_pipeline(spec: PipelineSpec) -> Pipeline:
+    """The live/batch pipeline of ``spec``: the paper's VA, the chosen filters, the robot's servo map."""
+    robot = load_robot(robot_path(spec.robot))
+    va = make_vectorizer("paper")
+    try:
+        joints = (
+            make_joint_smoother(spec.joint_filter, **({"joints": va.inputs} | spec.joint_params))
+            if spec.joint_filter != "none"
+            else None
+        )
+        angle_filter = make_filter(spec.filter, **spec.params)
+    except (TypeError, ValueError) as e:
+        raise ParameterError(str(e)) from None
+    return Pipeline(va, angle_filter, robot, joint_smoother=joints)
+
+
+def add_filter_options(p: argparse.ArgumentParser, default: str = DEFAULT_FILTER) -> None:
+    """``--filter``/``--param``/``--joint-filter``/``--joint-param``, as every pipeline command takes them."""
+    p.add_argument("--filter", default=None, choices=sorted(FILTERS), help=f"angle filter (default: {default})")
+    p.add_argument("--param", action="append", default=[], metavar="K=V", help="filter parameter, repeatable")
+    p.add_argument(
+        "--joint-filter",
+        default=None,
+        metavar="NAME[:PRESET]",
+        help="smooth the joints before the VA, as the Kinect SDK does: holt[:PRESET] (presets default, moderate, "
+        "heavy, kinect2-sample) or none; given alone, no angle filter runs after it (default: none)",
+    )
+    p.add_argument(
+        "--joint-param", action="append", default=[], metavar="K=V", help="joint smoother parameter, repeatable"
+    )
+
+
+def add_pipeline_options(p: argparse.ArgumentParser) -> None:
+    """The robot file and the filtering options: what :func:`spec_from_args` reads."""
+    p.add_argument("--robot", default=DEFAULT_ROBOT, help="robot description TOML (default: %(default)s)")
+    add_filter_options(p)
+
+
+def positive_baud(text: str) -> int:
+    """``--baud``: a positive whole number of bits per second."""
+    try:
+        baud = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"baud must be a whole number, got {text!r}") from None
+    if baud <= 0:
+        raise argparse.ArgumentTypeError(f"baud must be above 0, got {baud}")
+    return baud
+
+
+__all__: Sequence[str] = [
+    "DEFAULT_FILTER", "DEFAULT_JOINT_FILTER", "DEFAULT_ROBOT", "EVAL_DEFAULT_FILTER", "ParamValue", "PipelineSpec",
+    "add_filter_options", "add_pipeline_options", "build_pipeline", "check_filter_params", "parse_params",
+    "parse_value", "positive_baud", "resolve_smoothing", "robot_path", "spec_from_args",
+]  # fmt: skip

@@ -1,0 +1,57 @@
+"""What every wire protocol offers the pipeline and the link, and the controller replies they share.
+
+A protocol is an object (not a bare function) because some keep state (the Maestro sends a channel's speed
+only when it changes) and because the link needs more than the encoder: how to ask the controller for its
+state, and how to read what comes back.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+from telearm.servo_command import ServoCommand
+
+
+@dataclass(frozen=True)
+class ChannelState:
+    """One servo as the controller reports it: where it is, where it is going, whether it is driven."""
+
+    servo_id: int
+    current: float
+    target: float
+    attached: bool
+
+
+@dataclass(frozen=True)
+class Reply:
+    """One line from a controller."""
+
+    kind: str  # "OK", "ERR", "POS", "VER", "EVT"
+    count: int = 0
+    code: str = ""
+    channels: tuple[ChannelState, ...] = ()
+    text: str = ""
+
+
+class WireProtocol(Protocol):
+    """Commands to bytes for one kind of servo controller, and what the host reads back from it."""
+
+    name: str
+    #: The highest servo id (channel number) the protocol can carry; ids start at 0.
+    max_id: int
+    #: Whether the protocol has a per-frame checksum (a robot file may ask for it only then).
+    has_checksum: bool
+
+    def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
+        """One frame's moves as the bytes to write; raises ValueError for what the controller would reject."""
+        ...
+
+    def status_query(self, checksum: bool = False) -> bytes | None:
+        """The bytes that ask the controller for every channel's state, or None if it has no such query."""
+        ...
+
+    def parse_reply(self, line: bytes) -> Reply | None:
+        """One line from the controller; None when the protocol sends no replies; ValueError on garbage."""
+        ...

@@ -1,0 +1,88 @@
+"""The one ``--param`` parser and the typed pipeline spec, as a user meets them on the command line."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import pytest
+
+from telearm.cli import DEMO_RECORDING, main
+from telearm.cli.options import PipelineSpec, build_pipeline, check_filter_params, parse_params, spec_from_args
+from telearm.errors import ParameterError, TelearmError
+
+
+def test_values_are_json_scalars_or_text() -> None:
+    got = parse_params(["q=14000", "r=8.5", "steady_state=false", "gate=null", "model=cv", "lead=-0.1"])
+    assert got == {"q": 14000, "r": 8.5, "steady_state": False, "gate": None, "model": "cv", "lead": -0.1}
+    assert type(got["q"]) is int and got["steady_state"] is False
+
+
+@pytest.mark.parametrize(
+    ("pairs", "message"),
+    [(["q"], "expects KEY=VALUE"), (["=3"], "expects KEY=VALUE"), (["q=1", "q=2"], "q is given twice")],
+)
+def test_malformed_pairs_are_refused(pairs: list[str], message: str) -> None:
+    with pytest.raises(ParameterError, match=message):
+        parse_params(pairs)
+
+
+def test_values_are_checked_against_the_filters_signature() -> None:
+    check_filter_params("telearm", {"gate": None, "q": 3, "steady_state": False, "model": "cv"})
+    with pytest.raises(ParameterError, match='steady_state="maybe" must be bool'):
+        check_filter_params("telearm", {"steady_state": "maybe"})
+    with pytest.raises(ParameterError, match="q=true must be float"):
+        check_filter_params("telearm", {"q": True})
+    with pytest.raises(ParameterError, match="has no parameter 'qq'; it takes: q, r"):
+        check_filter_params("telearm", {"qq": 1.0})
+
+
+def test_steady_state_false_reaches_the_filter() -> None:
+    ns = argparse.Namespace(
+        robot="robots/telebot.toml", filter="telearm", param=["steady_state=false", "gate=null"]
+    )
+    spec = spec_from_args(ns)
+    assert spec.params == {"steady_state": False, "gate": None}
+    pipe = build_pipeline(spec)
+    assert pipe.filter.steady_state is False and pipe.filter.gate is None  # type: ignore[attr-defined]
+
+
+def test_the_spec_defaults_to_the_default_filter_and_no_joint_stage() -> None:
+    spec = spec_from_args(argparse.Namespace())
+    assert spec == PipelineSpec(filter="telearm", joint_filter="none")
+    only_joints = spec_from_args(argparse.Namespace(joint_filter="holt"))
+    assert (only_joints.filter, only_joints.joint_filter) == ("none", "holt")
+
+
+@pytest.mark.parametrize(
+    ("param", "message"),
+    [("steady_state=maybe", "must be bool"), ("gate=[1]", "expected a number"), ("nope=1", "no parameter 'nope'")],
+)
+def test_a_bad_param_is_one_line_and_exit_2(
+    param: str, message: str, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "x.csv"
+    rc = main(["angles", "--input", str(DEMO_RECORDING), "--out", str(out), "--param", param])
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err and "Traceback" not in err
+    assert err.count("\n") == 1 and not out.exists()
+
+
+def test_eval_uses_the_same_parser(capsys: pytest.CaptureFixture[str]) -> None:
+    rc = main(
+        ["eval", "scenario", "fig6", "--seed", "100", "--filter", "telearm", "--param", "steady_state=maybe"]
+    )
+    assert rc == 2 and "must be bool" in capsys.readouterr().err
+
+
+def test_a_bug_is_not_swallowed(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Only TelearmError becomes a one-line message; anything else keeps its traceback."""
+    import telearm.cli.batch as batch
+
+    def broken(*_a: object) -> None:
+        raise ValueError("a bug")
+
+    monkeypatch.setattr(batch, "load_recording", broken)
+    with pytest.raises(ValueError, match="a bug"):
+        main(["angles", "--input", str(DEMO_RECORDING), "--out", "x.csv"])
+    assert issubclass(ParameterError, TelearmError) and issubclass(ParameterError, ValueError)
