@@ -28,6 +28,7 @@ system-deps:
 
 lint: $(TEST_STAMP)
 	$(BIN)/ruff check src tests bench examples
+	$(BIN)/mypy
 
 firmware-test:
 	@if [ -f firmware/Makefile ]; then $(MAKE) -C firmware test; fi

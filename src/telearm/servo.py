@@ -101,7 +101,8 @@ class ServoMap:
 
     def unclamped(self, values: FloatArray) -> FloatArray:
         """Servo degrees ``(..., S)`` before limits, from angles ``(..., K)``."""
-        return values[..., self.columns] * self._scale + self._offset
+        out: FloatArray = values[..., self.columns] * self._scale + self._offset
+        return out
 
     def apply(self, values: FloatArray) -> tuple[FloatArray, NDArray[np.bool_]]:
         """Servo degrees within limits, and which servos had to be clamped (NaN stays NaN, unclamped)."""

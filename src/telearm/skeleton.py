@@ -222,7 +222,8 @@ class Skeleton:
         """Position of canonical joint ``name`` (NaN where the set lacks it or it is missing)."""
         if not self.joint_set.has(name):
             return np.full(3, np.nan)
-        return self.positions[self.joint_set.index(name)]
+        row: FloatArray = self.positions[self.joint_set.index(name)]
+        return row
 
     def joint_confidence(self, name: str) -> float:
         if not self.joint_set.has(name):
@@ -308,7 +309,8 @@ def usable(positions: FloatArray, confidence: FloatArray) -> NDArray[np.bool_]:
     """
     finite = np.all(np.isfinite(positions), axis=-1)
     nonzero = np.any(positions != 0.0, axis=-1)
-    return finite & nonzero & (confidence > 0.0)
+    valid: NDArray[np.bool_] = finite & nonzero & (confidence > 0.0)
+    return valid
 
 
 def to_canonical(seq: SkeletonSequence) -> SkeletonSequence:

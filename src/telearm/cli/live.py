@@ -15,6 +15,7 @@ import numpy as np
 
 from telearm.cli.options import REPO, add_pipeline_options, build_pipeline, positive_baud, spec_from_args
 from telearm.errors import ParameterError
+from telearm.links.base import Link
 from telearm.links.serial_link import SerialLink
 from telearm.pipeline import FrameResult, LiveSummary, run_live
 from telearm.protocols import Reply
@@ -82,7 +83,7 @@ def _controller(kind: str) -> Iterator[tuple[str, str]]:
         yield port, "Python emulated controller"
 
 
-def _settle(link: SerialLink, timeout_s: float) -> Reply | None:
+def _settle(link: Link, timeout_s: float) -> Reply | None:
     """Poll the controller's status until every servo reached its target (the rest pose), or time runs out.
     None at once when the protocol has no status query (SSC-32, Maestro)."""
     query = link.protocol.status_query()

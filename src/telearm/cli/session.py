@@ -23,12 +23,13 @@ from telearm.links.serial_link import SerialLink
 from telearm.pipeline import FrameResult, LiveSummary, Pipeline, run_live
 from telearm.skeleton import Skeleton
 from telearm.sources import SOURCE_SPECS, load_recording, open_source
+from telearm.sources.base import LiveSource, Source
 from telearm.sources.mcap_io import SessionWriter
 from telearm.status import LiveStatus
 
 
 @contextlib.contextmanager
-def _graceful_interrupt(source: Any) -> Iterator[list[bool]]:
+def _graceful_interrupt(source: Source) -> Iterator[list[bool]]:
     """First Ctrl-C asks the source to end (so writers finish cleanly); the second one interrupts."""
     flag = [False]
     previous = signal.getsignal(signal.SIGINT)
@@ -38,9 +39,8 @@ def _graceful_interrupt(source: Any) -> Iterator[list[bool]]:
             signal.signal(signal.SIGINT, previous)
             raise KeyboardInterrupt
         flag[0] = True
-        stop = getattr(source, "stop", None)
-        if stop is not None:
-            stop()
+        if isinstance(source, LiveSource):
+            source.stop()
 
     try:
         signal.signal(signal.SIGINT, handler)
@@ -85,7 +85,7 @@ def _session(
     args: argparse.Namespace,
     spec: PipelineSpec,
     pipe: Pipeline,
-    source: Any,
+    source: Source,
     frames: Iterable[Skeleton],
     out: str | None,
 ) -> int:
@@ -153,14 +153,13 @@ def cmd_record(args: argparse.Namespace) -> int:
     return _session(args, spec, pipe, source, frames, args.out)
 
 
-def _for_seconds(frames: Iterable[Skeleton], seconds: float) -> Iterator[Skeleton]:
+def _for_seconds(frames: Source, seconds: float) -> Iterator[Skeleton]:
     end = time.monotonic() + seconds
     for sk in frames:
         yield sk
         if time.monotonic() >= end:
-            stop = getattr(frames, "stop", None)
-            if stop is not None:
-                stop()
+            if isinstance(frames, LiveSource):
+                frames.stop()
             return
 
 

@@ -344,11 +344,11 @@ def dhp19_skeleton(seq: SkeletonSequence, fps: float = 30.0, distance: float = 2
         ok = np.isfinite(flat[:, k])
         if ok.sum() >= 2:
             out[:, k] = np.interp(t_out, t[ok], flat[ok, k], left=np.nan, right=np.nan)
-    out = out.reshape(n_out, len(CANONICAL_JOINTS), 3)
-    base = np.nanmean(out[:, idx("SpineBase")], axis=0)
-    out = out - base + np.array([0.0, 0.0, distance])
-    conf_out = np.isfinite(out).all(axis=-1).astype(np.float64)
-    return SkeletonSequence(t_out - t_out[0], out, conf_out, CANONICAL, seq.source + f" @ {fps:g}/s")
+    joints = out.reshape(n_out, len(CANONICAL_JOINTS), 3)
+    base = np.nanmean(joints[:, idx("SpineBase")], axis=0)
+    joints = joints - base + np.array([0.0, 0.0, distance])
+    conf_out = np.isfinite(joints).all(axis=-1).astype(np.float64)
+    return SkeletonSequence(t_out - t_out[0], joints, conf_out, CANONICAL, seq.source + f" @ {fps:g}/s")
 
 
 def evaluate_mocap_noise(

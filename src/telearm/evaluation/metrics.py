@@ -117,7 +117,8 @@ def ramp_mask(r: ArrayLike, min_speed: float = 1e-3, margin: int = 3) -> NDArray
     k = np.ones(2 * margin + 1)
     up = np.convolve((s > 0).astype(float), k, mode="same") == len(k)
     down = np.convolve((s < 0).astype(float), k, mode="same") == len(k)
-    return (up | down) & np.isfinite(ra)
+    steady: NDArray[np.bool_] = (up | down) & np.isfinite(ra)
+    return steady
 
 
 def lag_ramp(x: ArrayLike, r: ArrayLike) -> float:

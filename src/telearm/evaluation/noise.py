@@ -68,7 +68,7 @@ class KinectNoise:
         """The Gaussian terms at depth ``z`` in centimetres, after ``level``."""
         lat = self.level * self.lateral_px * z / KINECT_V1_FOCAL_PX
         return {
-            "depth_sigma_cm": 100 * self.level * float(sigma_axial(z)),
+            "depth_sigma_cm": 100 * self.level * float(sigma_axial(np.array(z))),
             "lateral_sigma_cm": 100 * lat,
             "joint_sigma_cm": 100 * self.level * self.joint_sigma,
             "inferred_sigma_cm": 100 * self.level * self.inferred_sigma,

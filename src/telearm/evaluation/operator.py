@@ -108,7 +108,8 @@ def upper_arm_direction(alpha: ArrayLike, beta: ArrayLike, side: ArrayLike, tilt
     singular = on_fold & level
     fold = np.stack([side * np.sin(t), np.zeros_like(t), np.sign(ca) * np.cos(t)], axis=-1)
     v = np.where(singular[..., None], fold, v)
-    return v / np.linalg.norm(v, axis=-1, keepdims=True)
+    unit: FloatArray = v / np.linalg.norm(v, axis=-1, keepdims=True)
+    return unit
 
 
 def forearm_direction(
@@ -135,7 +136,8 @@ def forearm_direction(
     n = np.linalg.norm(v, axis=-1, keepdims=True)
     if np.any(n < 1e-15):
         raise ValueError("degenerate forearm direction (Gamma and Delta both 0 or 180 with y sign 0)")
-    return v / n
+    unit: FloatArray = v / n
+    return unit
 
 
 @dataclass(frozen=True)

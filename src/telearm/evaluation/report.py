@@ -192,7 +192,7 @@ def _kinect_v1(shared: Path | None, filter_name: str, params: Mapping[str, Any] 
         return "<p>Skipped: ../shared/data is absent (MSR Action3D and MSRC-12 are research-use data).</p>"
     files = sorted((shared / "kinect_v1" / "msr_action3d").glob("a01_s0[13]_e01_skeleton3D.txt"))
     files += sorted((shared / "kinect_v1" / "msrc12").glob("*"))[:2]
-    rows = {}
+    rows: dict[str, Mapping[str, float | str]] = {}
     for f in files:
         try:
             res = evaluate_file(f, filter_name, params)

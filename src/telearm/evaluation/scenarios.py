@@ -132,7 +132,7 @@ def make_scenario(
         a, b, g, d = (exact if swept == k else v for k, v in zip(PAPER_ANGLES, (a, b, g, d), strict=True))
     else:
         a = np.full(n, FIG5_ALPHA)
-    cmd = ArmCommand(a, b, g, d, **kw)  # type: ignore[arg-type]
+    cmd = ArmCommand(a, b, g, d, **kw)
     skel = pose_sequence(t, cmd, cmd, operator)
     values = np.column_stack([a, b, g, d, a, b, g, d])
     truth = AngleSequence(t, values, np.ones_like(values), PAPER_CHANNELS)

@@ -60,7 +60,7 @@ _mod, _abs, _copysign, _matmul = np.mod, np.abs, np.copysign, np.matmul
 
 def fold(theta: FloatArray) -> FloatArray:
     """The VA's unsigned angle of an unfolded angle: reflect at 0 and 180 (period 360)."""
-    return 180.0 - _abs(_mod(theta, 360.0) - 180.0)  # type: ignore[no-any-return]
+    return 180.0 - _abs(_mod(theta, 360.0) - 180.0)
 
 
 class TelearmFilter(Filter):
@@ -224,7 +224,7 @@ class TelearmFilter(Filter):
         _copysign(self._one, d, sgn)
         _sub(m, self._c180, mc)
         _mul(sgn, mc, mc)
-        return _add(d, mc, y)  # type: ignore[no-any-return]
+        return _add(d, mc, y)
 
     def _output(self) -> FloatArray:
         """A new array: ``fold(theta + lead * rate)`` (without the fold if ``fold_angles`` is off)."""
@@ -233,7 +233,8 @@ class TelearmFilter(Filter):
             src = _mul(self._x1, self.lead, self._b1)
             _add(self._x0, src, src)
         if not self.fold_angles:
-            return src.copy()
+            out: FloatArray = src.copy()
+            return out
         b = _mod(src, self._c360, self._b1)  # fold(), one buffer
         _sub(b, self._c180, b)
         _abs(b, b)

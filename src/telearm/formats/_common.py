@@ -135,7 +135,8 @@ def check_confidence(
 
 def present(positions: FloatArray) -> NDArray[np.bool_]:
     """Joints with a real position: finite and not the all-zero "not tracked" marker of Kinect files."""
-    return np.all(np.isfinite(positions), axis=-1) & np.any(positions != 0.0, axis=-1)
+    ok: NDArray[np.bool_] = np.all(np.isfinite(positions), axis=-1) & np.any(positions != 0.0, axis=-1)
+    return ok
 
 
 def mask_confidence(positions: FloatArray, confidence: FloatArray) -> FloatArray:

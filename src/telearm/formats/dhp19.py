@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import scipy.io
+from numpy.typing import NDArray
 
 from telearm.formats._common import PathArg, frame_times, present
 from telearm.formats.errors import FormatError
@@ -70,7 +71,7 @@ def read_dhp19(path: PathArg, *, frame_rate: float = FRAME_RATE) -> SkeletonSequ
     if missing:
         expected = f"a field for each of the {len(DHP19_NAMES)} joints"
         raise FormatError(path, "variable XYZPOS", expected, f"no field {missing[0]}")
-    arrays = []
+    arrays: list[NDArray[np.float64]] = []
     for name in DHP19_NAMES:
         a = np.asarray(struct[name].flat[0])
         if a.ndim != 2 or a.shape[1] != 3 or not np.issubdtype(a.dtype, np.number):

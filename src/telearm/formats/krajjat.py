@@ -36,10 +36,10 @@ def _joints_from_header(path: PathArg, line_no: int, columns: list[str]) -> tupl
     joints: list[str] = []
     for k in range(0, len(body), 3):
         name = body[k].rpartition("_")[0]
-        expected = [f"{name}_{a}" for a in _AXES]
-        if body[k : k + 3] != expected:
+        wanted = [f"{name}_{a}" for a in _AXES]
+        if body[k : k + 3] != wanted:
             found = ", ".join(body[k : k + 3])
-            raise FormatError(path, f"{where} column {k + 2}", ", ".join(expected), found)
+            raise FormatError(path, f"{where} column {k + 2}", ", ".join(wanted), found)
         if name not in CANONICAL_JOINTS:
             raise FormatError(path, f"{where} column {k + 2}", "a Kinect v2 joint name", shorten(name))
         if name in joints:

@@ -168,14 +168,17 @@ class LineParser:
                 if kind[0] in ("status", "version") and len(frames) > 1:
                     raise _LineError("SYNTAX")
                 if kind[0] == "move":
+                    assert isinstance(kind[1], Move)
                     moves.append(kind[1])
                 elif kind[0] == "detach":
                     detach = [] if detach is None else detach
                     if kind[1] is None:
                         detach = [-1]
                     elif -1 not in detach:
+                        assert isinstance(kind[1], int)
                         detach.append(kind[1])
                 elif kind[0] == "watchdog":
+                    assert isinstance(kind[1], int)
                     watchdog = kind[1]
                 elif kind[0] == "status":
                     status = True
@@ -237,7 +240,8 @@ def _number(field_: bytes, digits: int, decimals: int = 0) -> int:
         if decimals == 0 or len(frac) != 1 or not frac.isdigit():
             raise _LineError("SYNTAX")
         return int(whole) * 10 + int(frac)
-    return int(whole) * (10**decimals)
+    scale: int = 10**decimals
+    return int(whole) * scale
 
 
 def _check_frame(body: bytes, cs: bytes | None, ids: frozenset[int]) -> tuple[str, object]:

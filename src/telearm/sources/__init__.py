@@ -2,12 +2,12 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
 from telearm.errors import ParameterError, SourceNotFoundError
-from telearm.skeleton import Skeleton, SkeletonSequence
+from telearm.skeleton import SkeletonSequence
+from telearm.sources.base import LiveSource, Source
 
 SOURCE_SPECS = "udp://host:port, webcam:N, video:path, openni:[file.oni], file:path (or a plain recording path)"
 
@@ -23,7 +23,7 @@ def load_recording(path: str | Path, fmt: str | None = None) -> SkeletonSequence
     return read_skeletons(path, fmt)
 
 
-def open_source(spec: str, **options: Any) -> Iterable[Skeleton]:
+def open_source(spec: str, **options: Any) -> Source:
     """The live source named by ``spec``; iterate it for skeletons.
 
     ``udp://0.0.0.0:9000`` (options: ``timeout``, ``stop_after``), ``webcam:0`` and ``video:clip.mp4``
@@ -60,4 +60,4 @@ def open_source(spec: str, **options: Any) -> Iterable[Skeleton]:
     return replay(seq, float(options.get("speed", 1.0)))
 
 
-__all__ = ["SOURCE_SPECS", "load_recording", "open_source"]
+__all__ = ["SOURCE_SPECS", "LiveSource", "Source", "load_recording", "open_source"]

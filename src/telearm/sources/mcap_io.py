@@ -193,7 +193,7 @@ class SessionWriter:
         if self.closed:
             return
         self.closed = True
-        self._w.finish()
+        self._w.finish()  # type: ignore[no-untyped-call]  # mcap's Writer.finish has no annotations
         if self._own:
             self._fh.close()
         else:

@@ -51,7 +51,8 @@ def _import() -> tuple[Any, Any]:
 
 def world_to_kinect(world: FloatArray) -> FloatArray:
     """(..., 33, 3) MediaPipe world landmarks to our convention: metres, y up, z away from the camera."""
-    return np.asarray(world, dtype=np.float64) * _MP_TO_KINECT
+    out: FloatArray = np.asarray(world, dtype=np.float64) * _MP_TO_KINECT
+    return out
 
 
 def _untracked(t: float) -> Skeleton:
@@ -143,7 +144,7 @@ class MediaPipeSource:
         self.every = max(1, int(every))
         self.max_frames = max_frames
         self.is_camera = isinstance(device, int)
-        if not self.is_camera and not Path(device).is_file():
+        if not isinstance(device, int) and not Path(device).is_file():
             raise SourceNotFoundError(f"video {device} not found")
         self.last_capture = float("nan")
         self.frames_read = 0

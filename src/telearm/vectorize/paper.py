@@ -47,7 +47,8 @@ def angle_between(a: FloatArray, b: FloatArray) -> FloatArray:
     norms = np.sqrt((a[..., 0] ** 2 + a[..., 1] ** 2) * (b[..., 0] ** 2 + b[..., 1] ** 2))
     with np.errstate(invalid="ignore", divide="ignore"):
         cos = np.where(norms > 0.0, dot / norms, np.nan)
-    return np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    deg: FloatArray = np.degrees(np.arccos(np.clip(cos, -1.0, 1.0)))
+    return deg
 
 
 def _unit(v: FloatArray) -> FloatArray:
@@ -131,7 +132,7 @@ class PaperVectorizer(Vectorizer):
         the segment is missing). Near 0 the angle is undefined (Gamma with the forearm hanging straight down):
         any joint error turns it anywhere, which is why ground truth is scored only where this is large."""
         vec, _ = self.projection_vectors(positions, confidence, joint_set)
-        return np.hypot(vec[..., 0], vec[..., 1])  # type: ignore[no-any-return]
+        return np.hypot(vec[..., 0], vec[..., 1])
 
     def projection_vectors(
         self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
