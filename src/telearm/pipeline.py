@@ -135,7 +135,7 @@ class Pipeline:
         self.robot = robot
         self.map = ServoMap(robot, vectorizer.channels)
         self.safety = Safety(self.map, robot.rest_after_s, robot.rest_speed)
-        self.protocol = make_protocol(robot.protocol) if protocol is None else protocol
+        self.protocol = make_protocol(robot.protocol, robot.model) if protocol is None else protocol
         self._encode = self.protocol.encode
         self._nan_angles = np.full(len(vectorizer.channels), np.nan)
         self._zero_conf = np.zeros(len(vectorizer.channels))

@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from telearm.errors import TelearmError
-from telearm.protocols import PROTOCOLS
+from telearm.protocols import MODEL_PROTOCOLS, PROTOCOLS, WireProtocol, make_protocol
 from telearm.servo_command import ServoCommand
 
 FloatArray = NDArray[np.float64]
@@ -62,6 +62,8 @@ class Robot:
     name: str
     servos: tuple[ServoSpec, ...]
     protocol: str = "telearm-ascii"
+    #: The servo model, for protocols that have several (Dynamixel); None: the protocol's default.
+    model: str | None = None
     baud: int = 115200
     checksum: bool = False
     rest_after_s: float = 1.0
@@ -149,6 +151,22 @@ _SERVO_KEYS = {
 }  # fmt: skip
 
 
+def _protocol(file: str, head: dict[str, Any]) -> tuple[str, str | None, WireProtocol]:
+    """The ``[robot]`` protocol and servo model, and the protocol object that says what they can carry."""
+    protocol = str(head.get("protocol", "telearm-ascii"))
+    if protocol not in PROTOCOLS:
+        raise RobotFileError(
+            f"{file}: [robot]: 'protocol' must be one of {', '.join(PROTOCOLS)}, got {protocol!r}"
+        )
+    model = head.get("model")
+    if model is not None and (protocol not in MODEL_PROTOCOLS or not isinstance(model, str)):
+        raise RobotFileError(f"{file}: [robot]: 'model' is for {', '.join(MODEL_PROTOCOLS)} only, a model name")
+    try:
+        return protocol, model, make_protocol(protocol, model)
+    except ValueError as e:
+        raise RobotFileError(f"{file}: [robot]: {e}") from None
+
+
 def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
     """Build a Robot from parsed TOML, with errors that name the file, the servo and the key."""
     head = data.get("robot", {})
@@ -157,6 +175,9 @@ def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
     servos_raw = data.get("servo")
     if not isinstance(servos_raw, list) or not servos_raw:
         raise RobotFileError(f"{file}: expected one or more [[servo]] tables")
+    protocol, model, wire = _protocol(file, head)
+    id_max = wire.max_id
+    angle_lo, angle_hi = wire.angle_range
     servos = []
     seen: set[int] = set()
     for n, raw in enumerate(servos_raw, start=1):
@@ -165,8 +186,8 @@ def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
         if unknown:
             raise RobotFileError(f"{file}: {where}: unknown keys {sorted(unknown)}")
         merged = defaults | raw
-        if "id" not in raw or not isinstance(raw["id"], int) or not 0 <= raw["id"] <= 99:
-            raise RobotFileError(f"{file}: {where}: 'id' must be an integer 0..99 (protocol v1)")
+        if "id" not in raw or not isinstance(raw["id"], int) or not 0 <= raw["id"] <= id_max:
+            raise RobotFileError(f"{file}: {where}: 'id' must be an integer 0..{id_max} ({protocol})")
         if raw["id"] in seen:
             raise RobotFileError(f"{file}: {where}: duplicate id {raw['id']}")
         seen.add(raw["id"])
@@ -188,22 +209,20 @@ def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
         if spec.input_range[0] == spec.input_range[1]:
             raise RobotFileError(f"{file}: {where}: 'input_range' must not be empty")
         lo, hi = spec.limits
-        if not 0.0 <= lo < hi <= 180.0:
-            raise RobotFileError(f"{file}: {where}: 'limits' must satisfy 0 <= low < high <= 180")
+        if not angle_lo <= lo < hi <= angle_hi:
+            raise RobotFileError(
+                f"{file}: {where}: 'limits' must satisfy {angle_lo:g} <= low < high <= {angle_hi:g} ({protocol})"
+            )
         if not lo <= spec.rest <= hi:
             raise RobotFileError(f"{file}: {where}: 'rest' {spec.rest} is outside its limits {spec.limits}")
         if not 0.0 <= spec.speed <= 1000.0:
             raise RobotFileError(f"{file}: {where}: 'speed' must be 0..1000 deg/s (protocol v1)")
         servos.append(spec)
-    protocol = str(head.get("protocol", "telearm-ascii"))
-    if protocol not in PROTOCOLS:
-        raise RobotFileError(
-            f"{file}: [robot]: 'protocol' must be one of {', '.join(PROTOCOLS)}, got {protocol!r}"
-        )
     return Robot(
         name=str(head.get("name", Path(file).stem)),
         servos=tuple(servos),
         protocol=protocol,
+        model=model,
         baud=int(head.get("baud", 115200)),
         checksum=bool(head.get("checksum", False)),
         rest_after_s=_number(file, "[safety]", "rest_after_s", safety.get("rest_after_s", 1.0)),

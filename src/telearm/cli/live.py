@@ -13,12 +13,20 @@ from typing import Any
 
 import numpy as np
 
-from telearm.cli.options import REPO, add_pipeline_options, build_pipeline, positive_baud, spec_from_args
+from telearm.cli.options import (
+    REPO,
+    add_pipeline_options,
+    build_pipeline,
+    positive_baud,
+    robot_path,
+    spec_from_args,
+)
 from telearm.errors import ParameterError
 from telearm.links.base import Link
-from telearm.links.serial_link import SerialLink
+from telearm.links.open import open_link
 from telearm.pipeline import FrameResult, LiveSummary, run_live
-from telearm.protocols import Reply
+from telearm.protocols import MODEL_PROTOCOLS, Reply, make_protocol
+from telearm.servo import Robot, load_robot
 from telearm.skeleton import Skeleton
 from telearm.sources import load_recording
 from telearm.sources.replay import replay
@@ -65,8 +73,16 @@ def _percentile_us(cost: list[float], q: float) -> float:
 
 
 @contextlib.contextmanager
-def _controller(kind: str) -> Iterator[tuple[str, str]]:
-    """(port path, controller name) for the demo's emulated controller."""
+def _controller(kind: str, robot: Robot) -> Iterator[tuple[str, str]]:
+    """(port path, controller name) for the demo's emulated controller: the firmware in simavr or the Python
+    emulator for line protocols, an emulated Dynamixel bus for a Dynamixel robot."""
+    if robot.protocol in MODEL_PROTOCOLS:
+        from telearm.links.dynamixel_bus import emulated_dynamixel_bus
+
+        model = make_protocol(robot.protocol, robot.model).model  # type: ignore[attr-defined]
+        with emulated_dynamixel_bus(model.name, tuple(s.id for s in robot.servos)) as (port, _bus):
+            yield port, f"emulated Dynamixel bus ({model.name})"
+        return
     if kind in ("avr", "auto"):
         from telearm.links.avr import avr_available, avr_controller
 
@@ -84,18 +100,15 @@ def _controller(kind: str) -> Iterator[tuple[str, str]]:
 
 
 def _settle(link: Link, timeout_s: float) -> Reply | None:
-    """Poll the controller's status until every servo reached its target (the rest pose), or time runs out.
-    None at once when the protocol has no status query (SSC-32, Maestro)."""
-    query = link.protocol.status_query()
-    if query is None:
-        return None
+    """Poll the controller's state until every servo reached its target (the rest pose), or time runs out.
+    None when the controller cannot report its state (SSC-32, Maestro)."""
     deadline = time.monotonic() + timeout_s
     final = None
     while True:
-        try:
-            final = link.request(query, "POS", timeout=1.0)
-        except TimeoutError:
+        state = link.read_state(timeout=1.0)
+        if state is None:
             return final
+        final = state
         if all(abs(c.current - c.target) < 0.05 for c in final.channels) or time.monotonic() > deadline:
             return final
         time.sleep(0.1)
@@ -116,7 +129,7 @@ def live(
         frames.append(r)
         status(r, s)
 
-    with SerialLink(port, args.baud, protocol=pipe.protocol) as link:
+    with open_link(port, args.baud, pipe.protocol, [int(i) for i in pipe.map.ids]) as link:
         summary = run_live(pipe, frames_in, link, on_frame)
         status.end()
         final = _settle(link, args.settle)
@@ -213,7 +226,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 def cmd_demo(args: argparse.Namespace) -> int:
     seq = load_recording(str(args.input), args.format)
     label = spec_from_args(args).label
-    with _controller(args.controller) as (port, name):
+    robot = load_robot(robot_path(args.robot))
+    with _controller(args.controller, robot) as (port, name):
         name_in = Path(seq.source).name
         print(f"telearm demo: {name_in} ({len(seq)} frames), {label}, -> {name} on {port}")
         summary = live(args, port, replay(seq, args.speed), len(seq), seq.source, args.quiet)

@@ -19,7 +19,8 @@ import numpy as np
 
 from telearm.cli.options import PipelineSpec, add_pipeline_options, build_pipeline, positive_baud, spec_from_args
 from telearm.errors import ParameterError
-from telearm.links.serial_link import SerialLink
+from telearm.links.base import Link
+from telearm.links.open import open_link
 from telearm.pipeline import FrameResult, LiveSummary, Pipeline, run_live
 from telearm.skeleton import Skeleton
 from telearm.sources import SOURCE_SPECS, load_recording, open_source
@@ -70,14 +71,15 @@ def record_frame(writer: SessionWriter, r: FrameResult) -> None:
 
 
 @contextlib.contextmanager
-def _link(port: str | None, baud: int, pipe: Pipeline) -> Iterator[tuple[SerialLink, str]]:
+def _link(port: str | None, baud: int, pipe: Pipeline) -> Iterator[tuple[Link, str]]:
+    ids = [int(i) for i in pipe.map.ids]
     if port:
-        with SerialLink(port, baud, protocol=pipe.protocol) as link:
+        with open_link(port, baud, pipe.protocol, ids) as link:
             yield link, port
         return
     from telearm.links.emulator import emulated_controller
 
-    with emulated_controller() as (path, _ctl), SerialLink(path, baud, protocol=pipe.protocol) as link:
+    with emulated_controller() as (path, _ctl), open_link(path, baud, pipe.protocol, ids) as link:
         yield link, "emulated controller"
 
 

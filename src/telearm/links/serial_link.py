@@ -88,6 +88,15 @@ class SerialLink:
             time.sleep(0.005)
         raise TimeoutError(f"no {kind} reply from {self.name} within {timeout} s")
 
+    def read_state(self, timeout: float = 1.0) -> Reply | None:
+        query = self.protocol.status_query()
+        if query is None:
+            return None
+        try:
+            return self.request(query, "POS", timeout)
+        except TimeoutError:
+            return None
+
     def flush(self) -> None:
         self._port.flush()
 

@@ -43,6 +43,8 @@ class WireProtocol(Protocol):
     max_id: int
     #: Whether the protocol has a per-frame checksum (a robot file may ask for it only then).
     has_checksum: bool
+    #: The servo degrees it can carry (a robot file's ``limits`` must lie inside).
+    angle_range: tuple[float, float]
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         """One frame's moves as the bytes to write; raises ValueError for what the controller would reject."""

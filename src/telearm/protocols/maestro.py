@@ -43,6 +43,7 @@ class Maestro:
     name = "maestro"
     max_id = MAX_CHANNEL
     has_checksum = False
+    angle_range = (0.0, 180.0)
 
     def __init__(self) -> None:
         self._speed: dict[int, int] = {}

@@ -37,6 +37,7 @@ class Ssc32:
     name = "ssc32"
     max_id = MAX_CHANNEL
     has_checksum = False
+    angle_range = (0.0, 180.0)
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         return encode_group(commands, checksum)

@@ -324,6 +324,7 @@ class TelearmAscii:
     name = "telearm-ascii"
     max_id = 99
     has_checksum = True
+    angle_range = (0.0, 180.0)
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         return encode_batch(commands, checksum)

@@ -1,0 +1,105 @@
+"""A Dynamixel robot end to end: the pipeline's packets on a real pty into an emulated bus that checks them."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("dynamixel_sdk", reason="the dynamixel extra is not installed")
+
+from telearm.cli import DEMO_RECORDING, main  # noqa: E402
+from telearm.filters import make_filter  # noqa: E402
+from telearm.formats import read_skeletons  # noqa: E402
+from telearm.links.dynamixel_bus import emulated_dynamixel_bus  # noqa: E402
+from telearm.links.dynamixel_link import DynamixelLink  # noqa: E402
+from telearm.pipeline import Pipeline, run_live  # noqa: E402
+from telearm.servo import load_robot  # noqa: E402
+from telearm.sources.replay import replay  # noqa: E402
+from telearm.vectorize import make_vectorizer  # noqa: E402
+
+CHANNELS = [f"{s}.{a}" for s in ("right", "left") for a in ("alpha", "beta", "gamma", "delta")]
+
+
+def _robot_file(tmp_path: Path, protocol: str, model: str) -> Path:
+    """Eight servos centred on the dial (180 deg = position 2048), the paper's map onto 90..270."""
+    lines = [
+        f'[robot]\nname = "dxl-test"\nprotocol = "{protocol}"\nmodel = "{model}"\n',
+        "[safety]\nrest_after_s = 1.0\n",
+    ]
+    for k, ch in enumerate(CHANNELS, start=1):
+        lines.append(
+            f'[[servo]]\nid = {k}\nangle = "{ch}"\ninput_range = [0, 180]\nservo_range = [90, 270]\n'
+            f"limits = [100, 260]\nrest = 180\nspeed = 120\n"
+        )
+    path = tmp_path / f"{protocol}.toml"
+    path.write_text("\n".join(lines))
+    return path
+
+
+@pytest.mark.parametrize(("protocol", "model"), [("dynamixel1", "MX-28"), ("dynamixel2", "XM430-W350")])
+def test_the_demo_recording_drives_the_bus_with_valid_packets(tmp_path: Path, protocol: str, model: str) -> None:
+    robot = load_robot(_robot_file(tmp_path, protocol, model))
+    pipe = Pipeline(make_vectorizer("paper"), make_filter("telearm"), robot)
+    seq = read_skeletons(DEMO_RECORDING)
+    with emulated_dynamixel_bus(model, tuple(range(1, 9))) as (port, bus):
+        link = DynamixelLink(port, 1_000_000, pipe.protocol, ids=range(1, 9))  # type: ignore[arg-type]
+        summary = run_live(pipe, replay(seq, 0), link)
+        time.sleep(0.2)
+        state = link.request(b"", "POS")
+        link.close()
+        time.sleep(0.1)
+        assert bus.malformed == []
+        units = np.array([g for _, _, g in bus.goals])
+        dial = pipe.protocol.angle  # type: ignore[attr-defined]
+        lo, hi = min(dial(int(u)) for u in units), max(dial(int(u)) for u in units)
+        assert 100 - 0.1 <= lo and hi <= 260 + 0.1, (lo, hi)
+        assert len({i for _, i, _ in bus.goals}) == 8 and summary.frames == len(seq)
+        # The last goals are the rest pose, and the servos were made limp when the link closed.
+        assert [round(c.current) for c in state.channels] == [180] * 8
+        assert not any(bus.torque(i) for i in range(1, 9))
+
+
+def test_a_silent_servo_and_an_overload_are_reported_and_the_loop_goes_on(tmp_path: Path) -> None:
+    robot = load_robot(_robot_file(tmp_path, "dynamixel2", "XM430-W350"))
+    pipe = Pipeline(make_vectorizer("paper"), make_filter("telearm"), robot)
+    seq = read_skeletons(DEMO_RECORDING)
+    with emulated_dynamixel_bus("XM430-W350", tuple(range(1, 9))) as (port, bus):
+        bus.set_fault(3, silent=True)
+        bus.set_fault(5, overload=True)
+        with DynamixelLink(port, 1_000_000, pipe.protocol, ids=range(1, 9)) as link:  # type: ignore[arg-type]
+            summary = run_live(pipe, replay(seq, 0), link)
+            state = link.request(b"", "POS")
+        assert summary.frames == len(seq) and bus.malformed == []
+        assert [c.servo_id for c in state.channels] == [1, 2, 4, 5, 6, 7, 8]
+        assert link.faults == {3: "no answer", 5: "OVERLOAD"}
+        assert link.counts["ERR TIMEOUT"] == 1 and link.counts["ERR OVERLOAD"] == 1 and link.counts["OK"] == 6
+
+
+def test_the_bus_flags_a_corrupted_packet(tmp_path: Path) -> None:
+    robot = load_robot(_robot_file(tmp_path, "dynamixel2", "XM430-W350"))
+    pipe = Pipeline(make_vectorizer("paper"), make_filter("none"), robot)
+    with emulated_dynamixel_bus("XM430-W350", tuple(range(1, 9))) as (port, bus):
+        with DynamixelLink(port, 1_000_000, pipe.protocol, ids=range(1, 9)) as link:  # type: ignore[arg-type]
+            good = pipe.shutdown_bytes()  # sync writes of speed, goal position and torque enable
+            starts = [i for i in range(len(good)) if good[i : i + 4] == b"\xff\xff\xfd\x00"]
+            bad = bytearray(good)
+            for i in starts:
+                bad[i + 12] ^= 0x01  # one bit of each packet's first servo data: its CRC no longer matches
+            link.write(bytes(bad))
+            time.sleep(0.1)
+            assert bus.malformed == ["CRC mismatch"] * len(starts) == ["CRC mismatch"] * 3
+            assert bus.goals == [] and not bus.torque(1)
+            link.write(good)
+            time.sleep(0.1)
+        assert len(bus.goals) == 8
+
+
+def test_demo_command_on_a_dynamixel_robot(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    path = _robot_file(tmp_path, "dynamixel1", "MX-28")
+    rc = main(["demo", "--robot", str(path), "--speed", "0", "--quiet", "--plot", "", "--settle", "1"])
+    out = capsys.readouterr().out
+    assert rc == 0 and "emulated Dynamixel bus (MX-28)" in out
+    assert "'OK': 8" in out  # every servo answered the final state read

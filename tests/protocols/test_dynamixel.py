@@ -1,0 +1,79 @@
+"""Dynamixel packets: the e-Manual's example bytes, units, and what a frame of moves becomes."""
+
+from __future__ import annotations
+
+import pytest
+
+pytest.importorskip("dynamixel_sdk", reason="the dynamixel extra is not installed")
+
+from telearm.links.dynamixel_bus import crc16, p1_checksum, stuff, unstuff  # noqa: E402
+from telearm.protocols import make_protocol  # noqa: E402
+from telearm.protocols.dynamixel import Dynamixel  # noqa: E402
+from telearm.servo import RobotFileError, parse_robot  # noqa: E402
+from telearm.servo_command import ServoCommand  # noqa: E402
+
+
+def test_crc_and_checksum_match_the_emanual_examples() -> None:
+    # Protocol 2.0 e-Manual, "Ping" example: FF FF FD 00 01 03 00 01 19 4E (CRC 0x4E19, little-endian).
+    assert crc16(bytes.fromhex("FFFFFD0001030001")) == 0x4E19
+    # Protocol 1.0 e-Manual, "Ping" example: FF FF 01 02 01 FB.
+    assert p1_checksum(bytes.fromhex("010201")) == 0xFB
+
+
+def test_byte_stuffing_round_trips() -> None:
+    body = bytes.fromhex("FFFFFD00FFFFFDFD")
+    assert stuff(bytes.fromhex("FFFFFD")) == bytes.fromhex("FFFFFDFD")
+    assert unstuff(stuff(body)) == body
+
+
+def test_units_of_each_model() -> None:
+    ax, x = Dynamixel(1, "AX-12A"), Dynamixel(2, "XM430-W350")
+    assert ax.position(150.0) == 512 and ax.position(300.0) == 1023 and ax.position(0.0) == 0
+    assert x.position(180.0) == 2048 and x.position(90.0) == 1024
+    assert abs(x.angle(x.position(123.4)) - 123.4) <= 360 / 4096 / 2
+    with pytest.raises(ValueError, match="outside 0..300"):
+        ax.position(301.0)
+    # 60 deg/s = 10 rpm: 10 / 0.229 = 43.7 -> 44 units of Profile Velocity; 0 stays "no limit".
+    assert x.speed_units(60.0) == 44 and x.speed_units(0.0) == 0
+    assert ax.speed_units(1e6) == 1023  # clipped to the register's range
+
+
+def test_a_frame_is_speed_then_goals_then_torque_for_new_servos() -> None:
+    x = Dynamixel(2, "XM430-W350")
+    cmds = [ServoCommand(1, 180.0, 0.0, 60.0), ServoCommand(2, 90.0, 0.0, 60.0)]
+    first = x.encode(cmds)
+    # Three sync writes (instruction 0x83 to the broadcast id 0xFE): profile velocity (112), goal position
+    # (116), torque enable (64).
+    heads = [first[i : i + 5] for i in range(len(first)) if first[i : i + 4] == b"\xff\xff\xfd\x00"]
+    assert [h[4] for h in heads] == [0xFE, 0xFE, 0xFE]
+    assert [first[i + 8] | first[i + 9] << 8 for i in range(len(first)) if first[i : i + 4] == b"\xff\xff\xfd\x00"] == [
+        112, 116, 64
+    ]  # fmt: skip
+    # Goal-position params: id 1 -> 2048 (00 08 00 00), id 2 -> 1024 (00 04 00 00).
+    assert bytes.fromhex("01 00080000 02 00040000") in first
+    # Same speed, same servos: only the goals.
+    again = x.encode(cmds)
+    assert again.count(b"\xff\xff\xfd\x00") == 1 and bytes.fromhex("01 00080000") in again
+    assert x.attached == {1, 2}
+    assert x.torque([1, 2], False).count(b"\xff\xff\xfd\x00") == 1 and x.attached == set()
+
+
+def test_robot_files_choose_protocol_and_model() -> None:
+    robot = parse_robot(
+        {
+            "robot": {"protocol": "dynamixel1", "model": "MX-28"},
+            "servo": [{"id": 200, "angle": "right.alpha", "limits": [10, 350], "rest": 180}],
+        }
+    )
+    assert robot.model == "MX-28" and robot.servos[0].limits == (10.0, 350.0)
+    with pytest.raises(RobotFileError, match="'limits' must satisfy 0 <= low < high <= 300"):
+        parse_robot({"robot": {"protocol": "dynamixel1"}, "servo": [{"id": 1, "angle": "a", "limits": [0, 320]}]})
+    with pytest.raises(RobotFileError, match="MX-28 speaks Protocol 1.0, not 2.0"):
+        parse_robot({"robot": {"protocol": "dynamixel2", "model": "MX-28"}, "servo": [{"id": 1, "angle": "a"}]})
+    with pytest.raises(RobotFileError, match="unknown Dynamixel model 'MX-99'"):
+        parse_robot({"robot": {"protocol": "dynamixel1", "model": "MX-99"}, "servo": [{"id": 1, "angle": "a"}]})
+    with pytest.raises(RobotFileError, match="'model' is for dynamixel1, dynamixel2 only"):
+        parse_robot({"robot": {"protocol": "ssc32", "model": "MX-28"}, "servo": [{"id": 1, "angle": "a"}]})
+    with pytest.raises(RobotFileError, match="'id' must be an integer 0..252"):
+        parse_robot({"robot": {"protocol": "dynamixel2"}, "servo": [{"id": 253, "angle": "a"}]})
+    assert make_protocol("dynamixel2").name == "dynamixel2"
