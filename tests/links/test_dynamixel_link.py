@@ -10,15 +10,15 @@ import pytest
 
 pytest.importorskip("dynamixel_sdk", reason="the dynamixel extra is not installed")
 
-from telearm.cli import DEMO_RECORDING, main  # noqa: E402
-from telearm.filters import make_filter  # noqa: E402
-from telearm.formats import read_skeletons  # noqa: E402
-from telearm.links.dynamixel_bus import emulated_dynamixel_bus  # noqa: E402
-from telearm.links.dynamixel_link import DynamixelLink  # noqa: E402
-from telearm.pipeline import Pipeline, run_live  # noqa: E402
-from telearm.servo import load_robot  # noqa: E402
-from telearm.sources.replay import replay  # noqa: E402
-from telearm.vectorize import make_vectorizer  # noqa: E402
+from telearm.cli import DEMO_RECORDING, main
+from telearm.filters import make_filter
+from telearm.formats import read_skeletons
+from telearm.links.dynamixel_bus import emulated_dynamixel_bus
+from telearm.links.dynamixel_link import DynamixelLink
+from telearm.pipeline import Pipeline, run_live
+from telearm.servo import load_robot
+from telearm.sources.replay import replay
+from telearm.vectorize import make_vectorizer
 
 CHANNELS = [f"{s}.{a}" for s in ("right", "left") for a in ("alpha", "beta", "gamma", "delta")]
 
@@ -55,7 +55,7 @@ def test_the_demo_recording_drives_the_bus_with_valid_packets(tmp_path: Path, pr
         units = np.array([g for _, _, g in bus.goals])
         dial = pipe.protocol.angle  # type: ignore[attr-defined]
         lo, hi = min(dial(int(u)) for u in units), max(dial(int(u)) for u in units)
-        assert 100 - 0.1 <= lo and hi <= 260 + 0.1, (lo, hi)
+        assert lo >= 100 - 0.1 and hi <= 260 + 0.1, (lo, hi)
         assert len({i for _, i, _ in bus.goals}) == 8 and summary.frames == len(seq)
         # The last goals are the rest pose, and the servos were made limp when the link closed.
         assert [round(c.current) for c in state.channels] == [180] * 8

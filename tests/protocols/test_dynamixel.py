@@ -6,11 +6,11 @@ import pytest
 
 pytest.importorskip("dynamixel_sdk", reason="the dynamixel extra is not installed")
 
-from telearm.links.dynamixel_bus import crc16, p1_checksum, stuff, unstuff  # noqa: E402
-from telearm.protocols import make_protocol  # noqa: E402
-from telearm.protocols.dynamixel import Dynamixel  # noqa: E402
-from telearm.servo import RobotFileError, parse_robot  # noqa: E402
-from telearm.servo_command import ServoCommand  # noqa: E402
+from telearm.links.dynamixel_bus import crc16, p1_checksum, stuff, unstuff
+from telearm.protocols import make_protocol
+from telearm.protocols.dynamixel import Dynamixel
+from telearm.servo import RobotFileError, parse_robot
+from telearm.servo_command import ServoCommand
 
 
 def test_crc_and_checksum_match_the_emanual_examples() -> None:
