@@ -31,7 +31,7 @@ def test_units_of_each_model() -> None:
     assert ax.position(150.0) == 512 and ax.position(300.0) == 1023 and ax.position(0.0) == 0
     assert x.position(180.0) == 2048 and x.position(90.0) == 1024
     assert abs(x.angle(x.position(123.4)) - 123.4) <= 360 / 4096 / 2
-    with pytest.raises(ValueError, match="outside 0..300"):
+    with pytest.raises(ValueError, match=r"outside 0\.\.300"):
         ax.position(301.0)
     # 60 deg/s = 10 rpm: 10 / 0.229 = 43.7 -> 44 units of Profile Velocity; 0 stays "no limit".
     assert x.speed_units(60.0) == 44 and x.speed_units(0.0) == 0
@@ -44,11 +44,10 @@ def test_a_frame_is_speed_then_goals_then_torque_for_new_servos() -> None:
     first = x.encode(cmds)
     # Three sync writes (instruction 0x83 to the broadcast id 0xFE): profile velocity (112), goal position
     # (116), torque enable (64).
-    heads = [first[i : i + 5] for i in range(len(first)) if first[i : i + 4] == b"\xff\xff\xfd\x00"]
-    assert [h[4] for h in heads] == [0xFE, 0xFE, 0xFE]
-    assert [first[i + 8] | first[i + 9] << 8 for i in range(len(first)) if first[i : i + 4] == b"\xff\xff\xfd\x00"] == [
-        112, 116, 64
-    ]  # fmt: skip
+    starts = [i for i in range(len(first)) if first[i : i + 4] == b"\xff\xff\xfd\x00"]
+    assert [first[i + 4] for i in starts] == [0xFE, 0xFE, 0xFE]
+    assert [first[i + 7] for i in starts] == [0x83, 0x83, 0x83]
+    assert [first[i + 8] | first[i + 9] << 8 for i in starts] == [112, 116, 64]
     # Goal-position params: id 1 -> 2048 (00 08 00 00), id 2 -> 1024 (00 04 00 00).
     assert bytes.fromhex("01 00080000 02 00040000") in first
     # Same speed, same servos: only the goals.
@@ -68,12 +67,12 @@ def test_robot_files_choose_protocol_and_model() -> None:
     assert robot.model == "MX-28" and robot.servos[0].limits == (10.0, 350.0)
     with pytest.raises(RobotFileError, match="'limits' must satisfy 0 <= low < high <= 300"):
         parse_robot({"robot": {"protocol": "dynamixel1"}, "servo": [{"id": 1, "angle": "a", "limits": [0, 320]}]})
-    with pytest.raises(RobotFileError, match="MX-28 speaks Protocol 1.0, not 2.0"):
+    with pytest.raises(RobotFileError, match=r"MX-28 speaks Protocol 1\.0, not 2\.0"):
         parse_robot({"robot": {"protocol": "dynamixel2", "model": "MX-28"}, "servo": [{"id": 1, "angle": "a"}]})
     with pytest.raises(RobotFileError, match="unknown Dynamixel model 'MX-99'"):
         parse_robot({"robot": {"protocol": "dynamixel1", "model": "MX-99"}, "servo": [{"id": 1, "angle": "a"}]})
     with pytest.raises(RobotFileError, match="'model' is for dynamixel1, dynamixel2 only"):
         parse_robot({"robot": {"protocol": "ssc32", "model": "MX-28"}, "servo": [{"id": 1, "angle": "a"}]})
-    with pytest.raises(RobotFileError, match="'id' must be an integer 0..252"):
+    with pytest.raises(RobotFileError, match=r"'id' must be an integer 0\.\.252"):
         parse_robot({"robot": {"protocol": "dynamixel2"}, "servo": [{"id": 253, "angle": "a"}]})
     assert make_protocol("dynamixel2").name == "dynamixel2"
