@@ -15,7 +15,7 @@ $(STAMP): pyproject.toml
 	touch $@
 
 $(TEST_STAMP): $(STAMP)
-	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel]'
+	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2]'
 	touch $@
 
 demo: $(STAMP)

@@ -6,7 +6,9 @@ schemas so Foxglove (and any MCAP tool) opens them without our code:
 * ``/skeleton``          the input frames (joint set in the channel metadata and every message);
 * ``/angles/raw``        the vectorizer's angles and their confidence;
 * ``/angles/filtered``   the filter's output (with the raw frame's confidence, which is what gates servos);
-* ``/servo/commands``    the commands sent, each servo's safety state and the exact bytes on the wire.
+* ``/servo/commands``    the commands sent, each servo's safety state and the exact bytes on the wire;
+* ``/joint_states``      (optional) the robot's joints as ROS 2 ``sensor_msgs/msg/JointState`` in CDR with its
+  ``ros2msg`` schema, for ROS 2 tools (``ros2 bag play``, Foxglove's ROS panels).
 
 Log and publish times are nanoseconds from the frame timestamps (seconds); the message also carries ``t``
 as a JSON float (``repr`` precision), so a read-back recording has bit-identical timestamps and positions.
@@ -35,6 +37,8 @@ from telearm.skeleton import JOINT_SETS, JointSet, Skeleton, SkeletonSequence
 
 SKELETON, RAW, FILTERED, COMMANDS = "/skeleton", "/angles/raw", "/angles/filtered", "/servo/commands"
 TOPICS = (SKELETON, RAW, FILTERED, COMMANDS)
+#: The robot's joint angles as ROS 2 ``sensor_msgs/msg/JointState`` (CDR), when the session has a robot model.
+JOINT_STATES = "/joint_states"
 PROFILE = "telearm.session.v1"
 
 _NUM = {"type": ["number", "null"]}
@@ -188,6 +192,20 @@ class SessionWriter:
             "line": line.decode("ascii", errors="replace"),
         }
         self._add(COMMANDS, t, msg)
+
+    def write_joint_state(self, t: float, names: Sequence[str], positions_rad: Sequence[float]) -> None:
+        """The robot's joints as ROS 2 ``sensor_msgs/msg/JointState`` on ``/joint_states`` (CDR), so
+        ``ros2 bag`` and Foxglove's ROS views read it; needs the ``[ros2]`` extra."""
+        from telearm.sources.ros2_messages import encode_joint_state, joint_state_schema
+
+        if JOINT_STATES not in self._channels:
+            name, text = joint_state_schema()
+            schema = self._w.register_schema(name, "ros2msg", text)
+            self._channels[JOINT_STATES] = self._w.register_channel(JOINT_STATES, "cdr", schema, {})
+            self._seq[JOINT_STATES] = 0
+        self._seq[JOINT_STATES] += 1
+        data = encode_joint_state(t, names, positions_rad)
+        self._w.add_message(self._channels[JOINT_STATES], _ns(t), data, _ns(t), self._seq[JOINT_STATES])
 
     def close(self) -> None:
         if self.closed:
