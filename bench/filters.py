@@ -93,7 +93,7 @@ from telearm.evaluation.runner import SPLITS
 from telearm.evaluation.scenarios import make_scenario
 from telearm.evaluation.smoothing import smoothed
 from telearm.filters import make_filter
-from telearm.filters.telearm import TelearmFilter
+from telearm.filters.fold_kalman import FoldKalman
 from telearm.skeleton import SkeletonSequence, usable
 from telearm.vectorize import VECTORIZERS, make_vectorizer
 from telearm.vectorize.paper import PAPER_AXIS, PaperVectorizer, angle_between
@@ -442,7 +442,7 @@ def meaningful(name: str, p: dict[str, Any]) -> dict[str, Any]:
         return p
     base = "telearm" if name == "telearm-proj" else name
     drop = set()
-    if base == "telearm" and p.get("model", TelearmFilter().model) == "cp":
+    if base == "telearm" and p.get("model", FoldKalman().model) == "cp":
         drop.add("lead")
     if p.get("gate", getattr(make_filter(base), "gate", None)) is None:
         drop |= {"gate_reset", "gate_mode"}

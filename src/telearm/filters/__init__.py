@@ -21,7 +21,7 @@ FILTERS: dict[str, str] = {
     "rts": "smoother:RTSSmoother",
     "zero-phase": "smoother:ZeroPhaseButterworth",
     "holt": "holt:HoltFilter",
-    "telearm": "telearm:TelearmFilter",
+    "telearm": "fold_kalman:FoldKalman",
 }
 
 

@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from telearm.filters import make_filter
-from telearm.filters.telearm import TelearmFilter, fold
+from telearm.filters.fold_kalman import FoldKalman, fold
 
 
-def _run(f: TelearmFilter, t: np.ndarray, z: np.ndarray, c: np.ndarray | None = None) -> np.ndarray:
+def _run(f: FoldKalman, t: np.ndarray, z: np.ndarray, c: np.ndarray | None = None) -> np.ndarray:
     z2 = z.reshape(len(t), -1)
     c2 = np.ones_like(z2) if c is None else c.reshape(z2.shape)
     return np.array([f.step(float(t[i]), z2[i], c2[i]) for i in range(len(t))])
@@ -17,14 +17,14 @@ def _run(f: TelearmFilter, t: np.ndarray, z: np.ndarray, c: np.ndarray | None = 
 
 def test_registered_and_causal() -> None:
     f = make_filter("telearm", q=100.0)
-    assert isinstance(f, TelearmFilter) and f.causal
+    assert isinstance(f, FoldKalman) and f.causal
 
 
 def test_tracks_a_ramp_with_at_most_one_frame_of_lag() -> None:
     """CV model: once the rate is learned a ramp is followed with no steady-state lag (< 1 frame)."""
     t = np.arange(300) / 30.0
     z = 15.0 + 15.0 * t  # 0.5 degree a frame, inside (0, 180) all along
-    out = _run(TelearmFilter(q=100.0, r=4.0, model="cv"), t, z)[:, 0]
+    out = _run(FoldKalman(q=100.0, r=4.0, model="cv"), t, z)[:, 0]
     err = z[100:] - out[100:]
     lag_frames = np.abs(err).max() / 0.5  # degrees of error / degrees per frame
     assert lag_frames <= 1.0
@@ -36,7 +36,7 @@ def test_smooths_white_noise_by_a_factor_of_four() -> None:
     rng = np.random.default_rng(0)
     t = np.arange(2000) / 30.0
     z = 90.0 + rng.normal(0.0, 3.0, t.size)
-    out = _run(TelearmFilter(q=1.0, r=9.0), t, z)[:, 0]
+    out = _run(FoldKalman(q=1.0, r=9.0), t, z)[:, 0]
     assert np.std(out[200:] - 90.0) < np.std(z[200:] - 90.0) / 4.0
 
 
@@ -47,12 +47,12 @@ def test_no_nan_after_the_first_sample_even_with_gaps() -> None:
     c = np.where(rng.random((400, 3)) < 0.3, 0.0, 1.0)
     c[0] = 1.0
     z = np.where(c > 0, z, np.nan)
-    out = _run(TelearmFilter(), t, z, c)
+    out = _run(FoldKalman(), t, z, c)
     assert np.isfinite(out).all()
 
 
 def test_nan_before_a_channel_is_first_seen() -> None:
-    f = TelearmFilter()
+    f = FoldKalman()
     o = f.step(0.0, np.array([10.0, np.nan]), np.array([1.0, 0.0]))
     assert o[0] == 10.0 and np.isnan(o[1])
     o = f.step(1 / 30, np.array([10.0, 50.0]), np.array([1.0, 1.0]))
@@ -69,8 +69,8 @@ def test_confidence_zero_is_not_ingested() -> None:
     a[30] = 0.0
     b = z.copy()
     b[30] = np.nan
-    oa = _run(TelearmFilter(), t, a, c)
-    ob = _run(TelearmFilter(), t, b, c)
+    oa = _run(FoldKalman(), t, a, c)
+    ob = _run(FoldKalman(), t, b, c)
     assert np.array_equal(oa, ob)
     assert abs(oa[30, 0] - 90.0) < 1e-9
 
@@ -79,8 +79,8 @@ def test_inferred_samples_count_less() -> None:
     """Confidence 0.5 doubles R: a step is followed more slowly than at confidence 1."""
     t = np.arange(40) / 30.0
     z = np.where(np.arange(40) < 20, 90.0, 100.0)
-    full = _run(TelearmFilter(q=100.0, r=25.0, gate=None), t, z)[:, 0]
-    half = _run(TelearmFilter(q=100.0, r=25.0, gate=None), t, z, np.where(np.arange(40) < 20, 1.0, 0.5))[:, 0]
+    full = _run(FoldKalman(q=100.0, r=25.0, gate=None), t, z)[:, 0]
+    half = _run(FoldKalman(q=100.0, r=25.0, gate=None), t, z, np.where(np.arange(40) < 20, 1.0, 0.5))[:, 0]
     assert 90.0 < half[21] < full[21] < 100.0
 
 
@@ -89,7 +89,7 @@ def test_long_gap_holds_instead_of_extrapolating() -> None:
     t = np.arange(120) / 30.0
     z = 20.0 + 30.0 * t
     c = np.where(np.arange(120) < 60, 1.0, 0.0)
-    out = _run(TelearmFilter(q=100.0, r=4.0, max_gap=0.5, model="cv"), t, np.where(c > 0, z, np.nan), c)[:, 0]
+    out = _run(FoldKalman(q=100.0, r=4.0, max_gap=0.5, model="cv"), t, np.where(c > 0, z, np.nan), c)[:, 0]
     assert np.allclose(out[-20:], out[-1])
     assert out[-1] < z[59] + 30.0 * 0.5 + 1.0  # moved on for at most max_gap at the learned rate
 
@@ -98,15 +98,15 @@ def test_outlier_is_bounded_by_the_gate() -> None:
     t = np.arange(100) / 30.0
     z = np.full(100, 90.0)
     z[60] = 170.0
-    gated = _run(TelearmFilter(q=10.0, r=4.0, gate=3.0), t, z)[:, 0]
-    plain = _run(TelearmFilter(q=10.0, r=4.0, gate=None), t, z)[:, 0]
+    gated = _run(FoldKalman(q=10.0, r=4.0, gate=3.0), t, z)[:, 0]
+    plain = _run(FoldKalman(q=10.0, r=4.0, gate=None), t, z)[:, 0]
     assert abs(gated[60] - 90.0) < 0.25 * abs(plain[60] - 90.0)
 
 
 def test_gate_reset_follows_a_real_jump() -> None:
     t = np.arange(100) / 30.0
     z = np.where(np.arange(100) < 50, 60.0, 120.0)
-    out = _run(TelearmFilter(q=10.0, r=4.0, gate=3.0, gate_reset=5), t, z)[:, 0]
+    out = _run(FoldKalman(q=10.0, r=4.0, gate=3.0, gate_reset=5), t, z)[:, 0]
     assert abs(out[60] - 120.0) < 2.0
 
 
@@ -118,7 +118,7 @@ def test_fold_function() -> None:
 @pytest.mark.parametrize("p", [3.0, 100.0, 177.0, 183.0, 300.0, -5.0, 725.0])
 def test_fold_innovation_picks_the_nearest_unfolding(p: float) -> None:
     """y = (the unfolding of m nearest to the prediction) - prediction, for every m in [0, 180]."""
-    f = TelearmFilter()
+    f = FoldKalman()
     f._allocate(1)
     f.x[0, 0] = p
     for m in np.linspace(0.0, 180.0, 37):
@@ -136,16 +136,16 @@ def test_sweep_through_180_and_back_down_to_0_stays_on_track() -> None:
     t = np.arange(n) / 30.0
     truth = 180.0 * (1.0 - np.abs(2.0 * np.mod(np.arange(n) / 400.0, 1.0) - 1.0))
     z = fold(truth + rng.normal(0.0, 4.0, n))
-    aware = _run(TelearmFilter(q=10.0, r=16.0, model="cv"), t, z)[:, 0]
-    naive = _run(TelearmFilter(q=10.0, r=16.0, model="cv", fold_angles=False), t, z)[:, 0]
+    aware = _run(FoldKalman(q=10.0, r=16.0, model="cv"), t, z)[:, 0]
+    naive = _run(FoldKalman(q=10.0, r=16.0, model="cv", fold_angles=False), t, z)[:, 0]
     assert np.all((aware >= 0.0) & (aware <= 180.0))
     near = (truth < 15.0) | (truth > 165.0)
     near[:50] = False
     err_aware = np.mean(np.abs(aware - truth)[near])
     err_naive = np.mean(np.abs(naive - truth)[near])
     assert err_aware < 0.5 * err_naive  # measured: 1.4 vs 3.7 degrees
-    cp_aware = _run(TelearmFilter(q=10.0, r=16.0, model="cp"), t, z)[:, 0]
-    cp_naive = _run(TelearmFilter(q=10.0, r=16.0, model="cp", fold_angles=False), t, z)[:, 0]
+    cp_aware = _run(FoldKalman(q=10.0, r=16.0, model="cp"), t, z)[:, 0]
+    cp_naive = _run(FoldKalman(q=10.0, r=16.0, model="cp", fold_angles=False), t, z)[:, 0]
     np.testing.assert_allclose(cp_aware, cp_naive, atol=1e-9)  # a CP prediction never leaves [0, 180]
 
 
@@ -153,7 +153,7 @@ def test_output_always_in_range_with_fold() -> None:
     rng = np.random.default_rng(5)
     t = np.arange(500) / 30.0
     z = fold(rng.normal(0.0, 30.0, 500))
-    out = _run(TelearmFilter(), t, z)[:, 0]
+    out = _run(FoldKalman(), t, z)[:, 0]
     assert np.all((out >= 0.0) & (out <= 180.0))
 
 
@@ -167,9 +167,9 @@ def test_multichannel_equals_per_channel() -> None:
     z = np.where(c > 0, z, np.nan)
     z[100, 2] = 5.0  # an outlier on one channel only
     params = {"q": 500.0, "r": 9.0, "gate": 3.0, "lead": 0.05, "model": "cv"}
-    together = _run(TelearmFilter(**params), t, z, c)
+    together = _run(FoldKalman(**params), t, z, c)
     for j in range(k):
-        alone = _run(TelearmFilter(**params), t, z[:, j], c[:, j])[:, 0]
+        alone = _run(FoldKalman(**params), t, z[:, j], c[:, j])[:, 0]
         assert np.allclose(together[:, j], alone, atol=1e-9, equal_nan=True)
 
 
@@ -180,20 +180,20 @@ def test_run_equals_stepping_and_reset() -> None:
     t = np.arange(100) / 30.0
     v = 90.0 + rng.normal(0, 3, (100, 2))
     seq = AngleSequence(t, v, np.ones_like(v), ("a", "b"))
-    f = TelearmFilter()
+    f = FoldKalman()
     first = f.run(seq).values
     again = f.run(seq).values
     assert np.array_equal(first, again)
-    assert np.allclose(first, _run(TelearmFilter(), t, v))
+    assert np.allclose(first, _run(FoldKalman(), t, v))
 
 
 def test_bad_parameters() -> None:
     with pytest.raises(ValueError):
-        TelearmFilter(r=0.0)
+        FoldKalman(r=0.0)
     with pytest.raises(ValueError):
-        TelearmFilter(gate=-1.0)
+        FoldKalman(gate=-1.0)
     with pytest.raises(ValueError):
-        TelearmFilter(gate_reset=0)
+        FoldKalman(gate_reset=0)
 
 
 @pytest.mark.parametrize("model", ["cv", "cp"])
@@ -212,7 +212,7 @@ def test_steady_state_gain_matches_the_full_filter(gate: float | None, model: st
     z = np.where(c > 0, z, np.nan)
     z[1200, 5] += 60.0  # an outlier
     params = {"q": 3000.0, "r": 30.0, "gate": gate, "model": model}
-    fast, full = TelearmFilter(**params), TelearmFilter(**params, steady_state=False)
+    fast, full = FoldKalman(**params), FoldKalman(**params, steady_state=False)
     steady = np.zeros(n, dtype=bool)
     worst = 0.0
     for i in range(n):
@@ -229,18 +229,18 @@ def test_steady_state_gain_matches_the_full_filter(gate: float | None, model: st
 def test_constant_position_model_smooths_without_overshoot_and_lags_ramps() -> None:
     t = np.arange(300) / 30.0
     step = np.where(t < 5.0, 40.0, 120.0)
-    cv = _run(TelearmFilter(q=9000.0, r=18.0, model="cv", gate=None), t, step)[:, 0]
-    cp = _run(TelearmFilter(model="cp", q=100.0, r=18.0), t, step)[:, 0]
+    cv = _run(FoldKalman(q=9000.0, r=18.0, model="cv", gate=None), t, step)[:, 0]
+    cp = _run(FoldKalman(model="cp", q=100.0, r=18.0), t, step)[:, 0]
     assert cv.max() > 121.0  # the CV model overshoots a step
     assert cp.max() <= 120.0 + 1e-9 and cp[-1] == pytest.approx(120.0, abs=1e-6)  # cp never does
     ramp = 10.0 + 15.0 * t  # inside (0, 180): no fold
-    lag_cv = ramp[200:] - _run(TelearmFilter(q=9000.0, r=18.0, model="cv"), t, ramp)[200:, 0]
-    lag_cp = ramp[200:] - _run(TelearmFilter(model="cp", q=100.0, r=18.0), t, ramp)[200:, 0]
+    lag_cv = ramp[200:] - _run(FoldKalman(q=9000.0, r=18.0, model="cv"), t, ramp)[200:, 0]
+    lag_cp = ramp[200:] - _run(FoldKalman(model="cp", q=100.0, r=18.0), t, ramp)[200:, 0]
     assert np.max(np.abs(lag_cv)) < 1e-6 and np.min(lag_cp) > 0.5  # cv follows a ramp exactly, cp trails
     with pytest.raises(ValueError, match="model must be"):
-        TelearmFilter(model="ca")
+        FoldKalman(model="ca")
     with pytest.raises(ValueError, match="lead needs model='cv'"):
-        TelearmFilter(model="cp", lead=0.05)
+        FoldKalman(model="cp", lead=0.05)
 
 
 def _disturbed_stream() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -290,6 +290,6 @@ def test_outputs_equal_the_unoptimised_implementation(
     t, z, c = _disturbed_stream()
     # recorded with the defaults of that time, given explicitly so that new defaults leave the check intact
     old_defaults: dict[str, object] = {"q": 40000.0, "r": 140.0, "model": "cv", "gate": 3.6, "gate_reset": 8}
-    out = np.nan_to_num(_run(TelearmFilter(**{**old_defaults, **params}), t, z, c), nan=-1.0)  # type: ignore[arg-type]
+    out = np.nan_to_num(_run(FoldKalman(**{**old_defaults, **params}), t, z, c), nan=-1.0)  # type: ignore[arg-type]
     assert np.allclose(out.sum(0), sums, rtol=0.0, atol=1e-6)
     assert np.allclose((out * np.arange(len(t))[:, None]).sum(0), weighted, rtol=0.0, atol=1e-4)

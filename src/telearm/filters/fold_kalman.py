@@ -1,8 +1,7 @@
-"""telearm's default angle filter: a fold-aware, confidence-weighted, outlier-robust Kalman (constant position by
-default, constant velocity with a lead as an option).
+"""The default angle filter (``--filter telearm``): a fold-aware, confidence-weighted, outlier-robust Kalman
+(constant position by default, constant velocity with a lead as an option).
 
-Why each piece is there (the measurements are in docs/filters.md, "telearm (the default)", from
-``bench/filters.py``):
+Why each piece is there (how each was measured: docs/filters.md):
 
 * **The fold.** The paper's VA returns unsigned angles in [0, 180] (Processing's ``angleBetween``), so an
   arm that sweeps through 0 or 180 reflects, and noise near those thresholds folds back into the range:
@@ -33,18 +32,20 @@ Why each piece is there (the measurements are in docs/filters.md, "telearm (the 
   holds (a servo must not keep moving on a stale trend); a channel is NaN only before its first sample.
 
 Cost: the state lives in a (2, K) mean and a (3, K) covariance (P00, P01, P11), stacked so that one matmul
-predicts both. On K = 8 channels numpy's per-call overhead is the cost, so the common frame (every channel
-measured, gated or not) is 27 ufunc calls, the matmul included, on (K,) rows into preallocated buffers (a
-call that allocates or broadcasts costs about twice as much), with no reductions, masks or ``np.where``; the
-gate's per-channel decisions and counters are plain Python over K floats (``_gate_test``, ``_gated``). The
-constant-position model skips what is zero there (the rate, P01 and P11: predict is ``P00 += q dt``, the
-update touches theta and P00 only): 19 calls a frame. The arithmetic is the same, operation for
-operation, as the straightforward vectorised form: bit-identical output.
+predicts both. On a handful of channels numpy's per-call overhead is the cost, so the common frame (every
+channel measured, gated or not) is a short fixed sequence of ufunc calls, the matmul included, on (K,) rows
+into preallocated buffers (a call that allocates or broadcasts costs more), with no reductions, masks or
+``np.where``; the gate's per-channel decisions and counters are plain Python over K floats (``_gate_test``,
+``_gated``). The constant-position model skips what is zero there (the rate, P01 and P11: predict is
+``P00 += q dt``, the update touches theta and P00 only). The arithmetic is the same, operation for
+operation, as the straightforward vectorised form (tests/filters/reference_fold_kalman.py): bit-identical
+output.
 **Steady state.** With a fixed frame interval and fixed confidences the covariance does not depend on the
 data: the Riccati recursion converges to a fixed P and a fixed gain. Once P stops changing (relative change
 at most ``STEADY_RTOL`` between two such frames) the filter keeps that gain and skips the covariance algebra
 (a steady-state Kalman filter); any change of interval or confidence, a gated or missing sample, leaves it,
-and the covariance continues from the converged value, so the output is the full filter's to ~1e-8 degrees.
+and the covariance continues from the converged value, so the output stays the full filter's up to the
+covariance's last converging digits.
 """
 
 from __future__ import annotations
@@ -63,12 +64,15 @@ def fold(theta: FloatArray) -> FloatArray:
     return 180.0 - _abs(_mod(theta, 360.0) - 180.0)
 
 
-class TelearmFilter(Filter):
-    """Fold-aware Kalman (CP or CV) over K angle channels (degrees, seconds); see the module docstring."""
+class FoldKalman(Filter):
+    """Fold-aware Kalman (CP or CV) over K angle channels (degrees, seconds); see the module docstring.
+
+    Registered as ``telearm``, the project's default filter."""
 
     name = "telearm"
-    #: Relative change of P between two plain frames below which the gain is frozen: outputs stay within ~1e-8
-    #: degrees of the full filter's (tests/filters/test_telearm.py), and P reconverges quickly after a gate.
+    #: Relative change of P between two plain frames below which the gain is frozen: small enough that the
+    #: frozen gain is the full filter's to the last digits that matter (tests/filters/test_fold_kalman.py
+    #: bounds the difference), large enough for P to settle again within a few frames after a gate.
     STEADY_RTOL = 1e-9
 
     def __init__(
@@ -84,13 +88,11 @@ class TelearmFilter(Filter):
         p0_rate: float = 1.0e4,
         steady_state: bool = True,
     ) -> None:
-        """Defaults: ``model``, ``q``, ``r``, ``gate`` and ``gate_reset`` are the one set ``bench/filters.py``
-        finds on the TRAIN parts of DHP19 (real arm motion from Vicon with the kinect-v1 noise model, an exact
-        truth) and KERAAL (a real Kinect v2 against Vicon) together, rounded; the bench says why the other data
-        sets are reported on but not chosen on (``JOINT_SETS``) and what these give on every TEST part
-        (docs/filters.md). The gate at 2.2 standard deviations bounds the influence of the Kinect's gross
-        errors; ``gate_reset`` 4 gated frames in a row restart the channel at the measurement, so a real jump
-        (an angle flipping from near 180 to near 0 as its projection passes through zero) costs 4 frames.
+        """Defaults: ``model``, ``q``, ``r``, ``gate`` and ``gate_reset`` are the one parameter set
+        ``bench/filters.py`` chooses for all data, rounded (on which data and why: docs/filters.md). The gate
+        at 2.2 standard deviations bounds the influence of the Kinect's gross errors; ``gate_reset`` 4 gated
+        frames in a row restart the channel at the measurement, so a real jump (an angle flipping from near
+        180 to near 0 as its projection passes through zero) costs 4 frames.
         ``lead`` is 0: latency is a property of the sensor, set it per sensor (the bench tunes it; CV only).
         ``max_gap`` 0.5 s: 15 Kinect frames, longer than tracking blips, shorter than a real loss.
         ``p0_rate`` (100 deg/s)^2 is a loose prior on a new channel's rate.
@@ -143,8 +145,8 @@ class TelearmFilter(Filter):
         self._Z = np.zeros((5, k))  # mean and covariance stacked, so that one matmul predicts both
         self.x = self._Z[:2]
         self.P = self._Z[2:]
-        # Row views and work buffers: a ufunc on 1-D (K,) arrays into a preallocated buffer costs about half
-        # of one that allocates or broadcasts, and the hot path is nothing but such calls.
+        # Row views and work buffers: a ufunc on 1-D (K,) arrays into a preallocated buffer costs less than
+        # one that allocates or broadcasts, and the hot path is nothing but such calls.
         self._x0, self._x1 = self._Z[0], self._Z[1]
         self._p00, self._p01, self._p11 = self._Z[2], self._Z[3], self._Z[4]
         self._zbuf = np.empty((5, k))
