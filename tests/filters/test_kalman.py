@@ -5,7 +5,6 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from telearm.filters import make_filter
 from telearm.filters.kalman import KalmanFilter, transition
 
 
@@ -191,8 +190,7 @@ def test_confidence_scales_measurement_noise() -> None:
     assert 0 < moves[1] < moves[0]
 
 
-def test_registry_and_bad_parameters() -> None:
-    assert isinstance(make_filter("kalman", model="ca"), KalmanFilter)
+def test_bad_parameters() -> None:
     with pytest.raises(ValueError):
         KalmanFilter(model="cj")
     with pytest.raises(ValueError):

@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 from telearm.angles import AngleSequence
-from telearm.filters import make_filter
 from telearm.filters.paper_lkf import PaperLKF
 
 W = 0.25 / (0.25 + 2.0)  # Err / (Err + ExpM) with Err = 0.25, ExpM = 2
@@ -96,9 +95,10 @@ def test_smooths_noise_on_a_constant() -> None:
     assert np.std(out[100:]) < 0.5 * np.std(noisy[100:])
 
 
-def test_registered_and_validates() -> None:
-    assert isinstance(make_filter("paper-lkf"), PaperLKF)
+def test_validates() -> None:
     with pytest.raises(ValueError):
         PaperLKF(Err=0)
-    with pytest.raises(ValueError, match="no parameter 'bogus'"):
-        make_filter("paper-lkf", bogus=1)
+    with pytest.raises(ValueError):
+        PaperLKF(window=0)
+    with pytest.raises(ValueError):
+        PaperLKF(output="servo")
