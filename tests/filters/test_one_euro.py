@@ -68,6 +68,42 @@ def test_agrees_with_pypi_package_where_algorithms_coincide() -> None:
     assert np.abs(ours - theirs).max() < 1e-12
 
 
+@pytest.mark.parametrize(("min_cutoff", "beta", "d_cutoff"), [(1.0, 0.1, 4.0), (2.0, 0.5, 0.3)])
+def test_agrees_with_pypi_package_when_d_cutoff_differs_from_min_cutoff(
+    min_cutoff: float, beta: float, d_cutoff: float
+) -> None:
+    """The derivative is smoothed at ``d_cutoff`` and the value at ``min_cutoff + beta |dx|``: with the two
+    cutoffs apart (above and below), the same outputs as PyPI OneEuroFilter to rounding, and visibly not those
+    of the same filter with ``d_cutoff = min_cutoff`` (so the comparison tells the two apart)."""
+    ref_cls = _pypi()
+    d = _load()
+    t = d["timestamp"] + 1.0
+    ref = ref_cls(120.0, min_cutoff, beta, d_cutoff)
+    theirs = np.array([ref(x, ti) for ti, x in zip(t, d["noisy"], strict=True)])
+    ours = _run(OneEuroFilter(min_cutoff=min_cutoff, beta=beta, d_cutoff=d_cutoff), t, d["noisy"])
+    assert np.abs(ours - theirs).max() < 1e-12
+    same_cutoffs = _run(OneEuroFilter(min_cutoff=min_cutoff, beta=beta, d_cutoff=min_cutoff), t, d["noisy"])
+    assert np.abs(same_cutoffs - theirs).max() > 1e-3
+
+
+def test_masked_path_smooths_the_derivative_at_d_cutoff() -> None:
+    """Two channels, one with gaps (so most frames take the masked path): each equals the PyPI filter run on
+    its own measured samples, with min_cutoff != d_cutoff."""
+    ref_cls = _pypi()
+    d = _load()
+    t = d["timestamp"][:300] + 1.0
+    x = np.stack([d["noisy"][:300], d["noisy"][300:600]], axis=1)
+    keep = np.ones_like(x, dtype=bool)
+    keep[::7, 1] = False
+    f = OneEuroFilter(min_cutoff=1.0, beta=0.2, d_cutoff=5.0)
+    rows = zip(t, np.where(keep, x, np.nan), keep.astype(float), strict=True)
+    ours = np.array([f.step(float(ti), xi, ci) for ti, xi, ci in rows])
+    for j in range(2):
+        ref = ref_cls(120.0, 1.0, 0.2, 5.0)
+        theirs = np.array([ref(xi, ti) for ti, xi in zip(t[keep[:, j]], x[keep[:, j], j], strict=True)])
+        assert np.abs(ours[keep[:, j], j] - theirs).max() < 1e-12
+
+
 def test_pypi_package_ignores_a_zero_first_timestamp() -> None:
     """The one difference: PyPI tests ``if self.__lasttime and timestamp``, so a first timestamp of 0.0 is
     taken as "no timestamp" and its second step uses the constructor's ``freq`` instead of 1/dt. Given
