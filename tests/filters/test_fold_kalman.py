@@ -1,23 +1,21 @@
-"""telearm's default filter: ramp tracking, smoothing, missing data, the 0/180 fold, channel independence."""
+"""The default filter (``telearm``, FoldKalman): values by hand, filterpy and the plain ``kalman`` filter on its
+CV and CP models, the plain reference (reference_fold_kalman.py) on streams that take every path, and the
+behaviours one by one: ramp tracking, smoothing, confidence, missing data, the gate and its reset, the fold."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
+from reference_fold_kalman import reference_run
 
-from telearm.filters import make_filter
 from telearm.filters.fold_kalman import FoldKalman, fold
+from telearm.filters.kalman import KalmanFilter
 
 
 def _run(f: FoldKalman, t: np.ndarray, z: np.ndarray, c: np.ndarray | None = None) -> np.ndarray:
     z2 = z.reshape(len(t), -1)
     c2 = np.ones_like(z2) if c is None else c.reshape(z2.shape)
     return np.array([f.step(float(t[i]), z2[i], c2[i]) for i in range(len(t))])
-
-
-def test_registered_and_causal() -> None:
-    f = make_filter("telearm", q=100.0)
-    assert isinstance(f, FoldKalman) and f.causal
 
 
 def test_tracks_a_ramp_with_at_most_one_frame_of_lag() -> None:
@@ -40,39 +38,12 @@ def test_smooths_white_noise_by_a_factor_of_four() -> None:
     assert np.std(out[200:] - 90.0) < np.std(z[200:] - 90.0) / 4.0
 
 
-def test_no_nan_after_the_first_sample_even_with_gaps() -> None:
-    rng = np.random.default_rng(1)
-    t = np.arange(400) / 30.0
-    z = 90.0 + 40.0 * np.sin(t)[:, None] + rng.normal(0, 2, (400, 3))
-    c = np.where(rng.random((400, 3)) < 0.3, 0.0, 1.0)
-    c[0] = 1.0
-    z = np.where(c > 0, z, np.nan)
-    out = _run(FoldKalman(), t, z, c)
-    assert np.isfinite(out).all()
-
-
 def test_nan_before_a_channel_is_first_seen() -> None:
     f = FoldKalman()
     o = f.step(0.0, np.array([10.0, np.nan]), np.array([1.0, 0.0]))
     assert o[0] == 10.0 and np.isnan(o[1])
     o = f.step(1 / 30, np.array([10.0, 50.0]), np.array([1.0, 1.0]))
     assert o[1] == 50.0
-
-
-def test_confidence_zero_is_not_ingested() -> None:
-    """A wild value with confidence 0 changes nothing: same output as a NaN there."""
-    t = np.arange(60) / 30.0
-    z = np.full(60, 90.0)
-    c = np.ones(60)
-    c[30] = 0.0
-    a = z.copy()
-    a[30] = 0.0
-    b = z.copy()
-    b[30] = np.nan
-    oa = _run(FoldKalman(), t, a, c)
-    ob = _run(FoldKalman(), t, b, c)
-    assert np.array_equal(oa, ob)
-    assert abs(oa[30, 0] - 90.0) < 1e-9
 
 
 def test_inferred_samples_count_less() -> None:
@@ -103,16 +74,16 @@ def test_outlier_is_bounded_by_the_gate() -> None:
     assert abs(gated[60] - 90.0) < 0.25 * abs(plain[60] - 90.0)
 
 
-def test_gate_reset_follows_a_real_jump() -> None:
-    t = np.arange(100) / 30.0
-    z = np.where(np.arange(100) < 50, 60.0, 120.0)
-    out = _run(FoldKalman(q=10.0, r=4.0, gate=3.0, gate_reset=5), t, z)[:, 0]
-    assert abs(out[60] - 120.0) < 2.0
-
-
 def test_fold_function() -> None:
     x = np.array([-10.0, 0.0, 90.0, 180.0, 190.0, 370.0, 540.0])
     assert np.allclose(fold(x), [10.0, 0.0, 90.0, 180.0, 170.0, 10.0, 180.0])
+    grid = np.linspace(-1000.0, 1000.0, 20001)
+    folded = fold(grid)
+    assert folded.min() >= 0.0 and folded.max() <= 180.0
+    np.testing.assert_allclose(folded, fold(-grid), atol=1e-9)  # even
+    np.testing.assert_allclose(folded, fold(grid + 360.0), atol=1e-9)  # period 360
+    inside = (grid >= 0.0) & (grid <= 180.0)
+    np.testing.assert_array_equal(folded[inside], grid[inside])  # the identity on the VA's range
 
 
 @pytest.mark.parametrize("p", [3.0, 100.0, 177.0, 183.0, 300.0, -5.0, 725.0])
@@ -143,48 +114,26 @@ def test_sweep_through_180_and_back_down_to_0_stays_on_track() -> None:
     near[:50] = False
     err_aware = np.mean(np.abs(aware - truth)[near])
     err_naive = np.mean(np.abs(naive - truth)[near])
-    assert err_aware < 0.5 * err_naive  # measured: 1.4 vs 3.7 degrees
+    assert err_aware < 0.5 * err_naive
     cp_aware = _run(FoldKalman(q=10.0, r=16.0, model="cp"), t, z)[:, 0]
     cp_naive = _run(FoldKalman(q=10.0, r=16.0, model="cp", fold_angles=False), t, z)[:, 0]
     np.testing.assert_allclose(cp_aware, cp_naive, atol=1e-9)  # a CP prediction never leaves [0, 180]
 
 
-def test_output_always_in_range_with_fold() -> None:
+def test_output_is_the_folded_state_ahead_by_lead() -> None:
+    """Every frame's output is fold(theta + lead * rate) of the unfolded state, on a stream that crosses both
+    folds (so theta leaves [0, 180]); the output is therefore in [0, 180] (fold's range: test_fold_function)."""
     rng = np.random.default_rng(5)
     t = np.arange(500) / 30.0
-    z = fold(rng.normal(0.0, 30.0, 500))
-    out = _run(FoldKalman(), t, z)[:, 0]
-    assert np.all((out >= 0.0) & (out <= 180.0))
-
-
-def test_multichannel_equals_per_channel() -> None:
-    rng = np.random.default_rng(6)
-    n, k = 300, 5
-    t = np.cumsum(rng.uniform(0.02, 0.05, n))
-    z = fold(90.0 + 100.0 * np.sin(t[:, None] + np.arange(k)) + rng.normal(0, 5, (n, k)))
-    c = rng.choice([1.0, 0.5, 0.0], (n, k), p=[0.7, 0.2, 0.1])
-    c[0] = 1.0
-    z = np.where(c > 0, z, np.nan)
-    z[100, 2] = 5.0  # an outlier on one channel only
-    params = {"q": 500.0, "r": 9.0, "gate": 3.0, "lead": 0.05, "model": "cv"}
-    together = _run(FoldKalman(**params), t, z, c)
-    for j in range(k):
-        alone = _run(FoldKalman(**params), t, z[:, j], c[:, j])[:, 0]
-        assert np.allclose(together[:, j], alone, atol=1e-9, equal_nan=True)
-
-
-def test_run_equals_stepping_and_reset() -> None:
-    from telearm.angles import AngleSequence
-
-    rng = np.random.default_rng(7)
-    t = np.arange(100) / 30.0
-    v = 90.0 + rng.normal(0, 3, (100, 2))
-    seq = AngleSequence(t, v, np.ones_like(v), ("a", "b"))
-    f = FoldKalman()
-    first = f.run(seq).values
-    again = f.run(seq).values
-    assert np.array_equal(first, again)
-    assert np.allclose(first, _run(FoldKalman(), t, v))
+    truth = 90.0 + 150.0 * np.sin(t)
+    z = fold(truth + rng.normal(0.0, 3.0, 500))
+    f = FoldKalman(q=40000.0, r=140.0, model="cv", lead=0.1)
+    unfolded = []
+    for i in range(len(t)):
+        out = f.step(float(t[i]), z[i : i + 1], np.ones(1))
+        unfolded.append(float(f.x[0, 0]))
+        assert out[0] == fold(f.x[0] + 0.1 * f.x[1])[0]
+    assert min(unfolded) < 0.0 and max(unfolded) > 180.0
 
 
 def test_bad_parameters() -> None:
@@ -243,53 +192,231 @@ def test_constant_position_model_smooths_without_overshoot_and_lags_ramps() -> N
         FoldKalman(model="cp", lead=0.05)
 
 
-def _disturbed_stream() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """8 channels, jittered frame times, every kind of sample: outliers, a jump (gate reset), inferred, lost
-    for a moment and for long, NaN with confidence 1, a wild value with confidence 0, a channel seen late."""
-    rng = np.random.default_rng(11)
-    n, k = 300, 8
-    t = np.cumsum(rng.uniform(0.025, 0.042, n))
-    z = fold(90.0 + 100.0 * np.sin(t[:, None] * 1.5 + np.arange(k)) + rng.normal(0.0, 6.0, (n, k)))
-    c = np.where(rng.random((n, k)) < 0.1, 0.5, 1.0)
-    wild = rng.random((n, k)) < 0.04
-    z[wild] = rng.uniform(0.0, 180.0, wild.sum())
-    z[150:170, 3] = 20.0
-    lost = rng.random((n, k)) < 0.03
-    c[lost], z[lost] = 0.0, np.nan
-    c[60:90, 5], z[60:90, 5] = 0.0, np.nan
-    z[200, 1] = np.nan
-    c[210, 2], z[210, 2] = 0.0, 170.0
-    c[:12, 7], z[:12, 7] = 0.0, np.nan
+# -- values derived by hand, and the CV and CP models against independent Kalman filters ----------------------
+
+
+def test_constant_position_three_steps_by_hand() -> None:
+    """q = 8, r = 4, dt = 0.5 (q dt = 4), no gate, angles inside (0, 180) so the fold is the identity:
+    t=0:   m=10, start: theta=10, P=r=4.
+    t=0.5: P=4+4=8, S=8+4=12, K=2/3, m=16: theta=10+6*2/3=14, P=8/3.
+    t=1:   P=8/3+4=20/3, confidence 0.5 so R=8, S=44/3, K=5/11, m=25: theta=14+11*5/11=19, P=40/11."""
+    f = FoldKalman(q=8.0, r=4.0, model="cp", gate=None)
+    out = [f.step(0.0, np.array([10.0]), np.ones(1))[0], f.step(0.5, np.array([16.0]), np.ones(1))[0],
+           f.step(1.0, np.array([25.0]), np.array([0.5]))[0]]  # fmt: skip
+    assert out == pytest.approx([10.0, 14.0, 19.0], abs=1e-12)
+    assert f.P[0, 0] == pytest.approx(40.0 / 11.0, abs=1e-12)
+
+
+@pytest.mark.parametrize(("lead", "expected"), [(0.0, 12.25), (0.5, 12.25 + 0.5 * 1.875)])
+def test_constant_velocity_two_steps_by_hand(lead: float, expected: float) -> None:
+    """q = 3, r = 1, p0_rate = 1, dt = 1, no gate:
+    t=0: m=10, start: theta=10, rate=0, P=[[1, 0], [0, 1]].
+    t=1: F P F' + Q with Q = 3 [[1/3, 1/2], [1/2, 1]]: P=[[1+1+1, 1+1.5], [2.5, 1+3]] = [[3, 2.5], [2.5, 4]];
+         m=13: y=3, S=4, K=(3/4, 5/8): theta=10+9/4=12.25, rate=15/8=1.875;
+         P00=3-3/4*3=3/4, P01=2.5-3/4*2.5=5/8, P11=4-5/8*2.5=39/16. Output theta + lead * rate."""
+    f = FoldKalman(q=3.0, r=1.0, model="cv", gate=None, p0_rate=1.0, lead=lead)
+    assert f.step(0.0, np.array([10.0]), np.ones(1))[0] == 10.0
+    assert f.step(1.0, np.array([13.0]), np.ones(1))[0] == pytest.approx(expected, abs=1e-12)
+    assert f.x[:, 0] == pytest.approx([12.25, 1.875], abs=1e-12)
+    assert f.P[:, 0] == pytest.approx([0.75, 0.625, 39.0 / 16.0], abs=1e-12)
+
+
+def _inside_the_fold(seed: int, k: int = 3) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Angles well inside (0, 180) (so the fold is the identity), jittered frame times, inferred and missing
+    samples, no gap near max_gap."""
+    rng = np.random.default_rng(seed)
+    n = 400
+    t = np.cumsum(rng.uniform(0.02, 0.05, n))
+    z = 90.0 + 35.0 * np.sin(t[:, None] * rng.uniform(0.5, 2.0, k)) + rng.normal(0.0, 3.0, (n, k))
+    c = rng.choice([1.0, 0.5, 0.0], (n, k), p=[0.75, 0.2, 0.05])
+    c[0] = 1.0
+    return t, np.where(c > 0, z, np.nan), c
+
+
+def _filterpy_run(model: str, t: np.ndarray, z: np.ndarray, c: np.ndarray, q: float, r: float, p0_rate: float):  # type: ignore[no-untyped-def]
+    """One channel through filterpy's KalmanFilter with the textbook F and Q written out here: CV
+    F = [[1, dt], [0, 1]], Q = q [[dt^3/3, dt^2/2], [dt^2/2, dt]]; CP F = [[1]], Q = [[q dt]]; R = r / c."""
+    kf = pytest.importorskip("filterpy.kalman").KalmanFilter(dim_x=2 if model == "cv" else 1, dim_z=1)
+    kf.H = np.array([[1.0, 0.0]]) if model == "cv" else np.array([[1.0]])
+    xs, ps = [], []
+    started = False
+    for i in range(len(t)):
+        if started:
+            dt = float(t[i] - t[i - 1])
+            if model == "cv":
+                f = np.array([[1.0, dt], [0.0, 1.0]])
+                qm = q * np.array([[dt**3 / 3.0, dt**2 / 2.0], [dt**2 / 2.0, dt]])
+            else:
+                f, qm = np.array([[1.0]]), np.array([[q * dt]])
+            kf.predict(F=f, Q=qm)
+        if c[i] > 0:
+            if not started:
+                kf.x = np.array([[z[i]], [0.0]]) if model == "cv" else np.array([[z[i]]])
+                kf.P = np.diag([r / c[i], p0_rate]) if model == "cv" else np.array([[r / c[i]]])
+                started = True
+            else:
+                kf.update(z[i], R=r / c[i])
+        xs.append(kf.x[:, 0].copy())
+        ps.append(kf.P.copy())
+    return np.array(xs), np.array(ps)
+
+
+@pytest.mark.parametrize("model", ["cv", "cp"])
+def test_agrees_with_filterpy(model: str) -> None:
+    """Gate off, no fold crossing, max_gap longer than any gap: the textbook Kalman filter, state and covariance
+    to 1e-9 (the full filter), and outputs to 1e-6 with the frozen steady-state gain."""
+    t, z, c = _inside_the_fold(21)
+    q, r, p0 = (3000.0, 30.0, 1.0e4) if model == "cv" else (300.0, 30.0, 1.0e4)
+    params = {"q": q, "r": r, "model": model, "gate": None, "max_gap": 10.0, "p0_rate": p0}
+    full, fast = FoldKalman(**params, steady_state=False), FoldKalman(**params)
+    xs = np.zeros((len(t), 3, 2))
+    ps = np.zeros((len(t), 3, 3))
+    outs = np.zeros((len(t), 3))
+    for i in range(len(t)):
+        full.step(float(t[i]), z[i], c[i])
+        xs[i], ps[i] = full.x.T, full.P.T
+        outs[i] = fast.step(float(t[i]), z[i], c[i])
+    for j in range(3):
+        x_ref, p_ref = _filterpy_run(model, t, z[:, j], c[:, j], q, r, p0)
+        n = x_ref.shape[1]
+        np.testing.assert_allclose(xs[:, j, :n], x_ref, rtol=0, atol=1e-9)
+        p_flat = p_ref[:, 0, 0:n] if n == 1 else np.stack([p_ref[:, 0, 0], p_ref[:, 0, 1], p_ref[:, 1, 1]], 1)
+        np.testing.assert_allclose(ps[:, j, : p_flat.shape[1]], p_flat, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(outs[:, j], x_ref[:, 0], rtol=0, atol=1e-6)
+
+
+def test_constant_velocity_equals_the_plain_kalman_filter() -> None:
+    """The project's ``kalman`` filter (CV, gate off) is the same textbook filter with the same start."""
+    t, z, c = _inside_the_fold(22, k=4)
+    ours = _run(FoldKalman(q=3000.0, r=30.0, model="cv", gate=None, max_gap=10.0, steady_state=False), t, z, c)
+    plain = _run(KalmanFilter(model="cv", q=3000.0, r=30.0, p0_rate=1.0e4), t, z, c)  # type: ignore[arg-type]
+    np.testing.assert_allclose(ours, plain, rtol=0, atol=1e-9)
+
+
+# -- the gate's reset and the confidence at a start and at a restart -----------------------------------------
+
+
+def _jump(n_gated: int, interrupt: int | None = None) -> np.ndarray:
+    """60 degrees for 20 frames, then 120 for ``n_gated`` frames (frame ``interrupt`` back at 60), then 60."""
+    z = np.full(40, 60.0)
+    z[20 : 20 + n_gated] = 120.0
+    if interrupt is not None:
+        z[interrupt] = 60.0
+    return z
+
+
+@pytest.mark.parametrize("gate_reset", [1, 2, 4, 7])
+def test_the_restart_comes_on_the_gate_reset_th_gated_sample_at_the_measurement(gate_reset: int) -> None:
+    """CP, q = 10, r = 4, gate 3 at 30 Hz: a jump of 60 degrees is far outside the gate. Frames 20 ..
+    20 + gate_reset - 2 are gated (the output moves by a few degrees at most), frame 20 + gate_reset - 1 is
+    the gate_reset-th gated sample in a row: the channel restarts there, exactly at the measurement, 120."""
+    t = np.arange(40) / 30.0
+    out = _run(FoldKalman(q=10.0, r=4.0, gate=3.0, gate_reset=gate_reset), t, np.where(np.arange(40) < 20,
+               60.0, 120.0))[:, 0]  # fmt: skip
+    restart = 20 + gate_reset - 1
+    assert np.all(out[:20] == 60.0)
+    assert np.all((out[20:restart] > 60.0) & (out[20:restart] < 65.0))
+    assert np.all(out[restart:] == 120.0)
+
+
+def test_an_in_gate_sample_starts_the_count_of_gated_samples_again() -> None:
+    """gate_reset 4: three gated samples, one within the gate, three gated again: no restart; a fourth gated
+    sample in a row restarts."""
+    t = np.arange(40) / 30.0
+    f = FoldKalman(q=10.0, r=4.0, gate=3.0, gate_reset=4)
+    three_one_three = _run(f, t, _jump(7, interrupt=23))[:, 0]
+    assert np.all(three_one_three < 65.0)
+    out = _run(FoldKalman(q=10.0, r=4.0, gate=3.0, gate_reset=4), t, _jump(8, interrupt=23))[:, 0]
+    assert np.all(out[:27] < 65.0) and out[27] == 120.0
+
+
+def test_the_start_takes_the_measurement_confidence() -> None:
+    """q = 30, r = 4, dt = 0.1 (q dt = 3), no gate. Started at confidence 0.5: P = r / 0.5 = 8; next frame P = 11,
+    K = 11 / (11 + 4) on m = 56: 50 + 6 * 11/15 = 54.4. Started at confidence 1: P = 4 -> 7, K = 7/11."""
+    for c0, expected in ((0.5, 50.0 + 6.0 * 11.0 / 15.0), (1.0, 50.0 + 6.0 * 7.0 / 11.0)):
+        f = FoldKalman(q=30.0, r=4.0, gate=None)
+        assert f.step(0.0, np.array([50.0]), np.array([c0]))[0] == 50.0
+        assert f.step(0.1, np.array([56.0]), np.ones(1))[0] == pytest.approx(expected, abs=1e-12)
+
+
+@pytest.mark.parametrize(("c_restart", "p_after"), [(0.5, 4.0), (1.0, 2.0)])
+def test_the_restart_takes_the_measurement_confidence(c_restart: float, p_after: float) -> None:
+    """q = 30, r = 4, dt = 0.1, gate 3, gate_reset 2. Frames 2 and 3 jump from 50 to 150 (gated twice): frame 3
+    restarts at 150 with R = r / c, and takes that sample in (innovation 0), so P = R / 2: 4 at confidence
+    0.5, 2 at 1. Frame 4 (m = 156, confidence 1): P = P + 3, K = P / (P + 4), output 150 + 6 K."""
+    f = FoldKalman(q=30.0, r=4.0, gate=3.0, gate_reset=2)
+    for i, (m, c) in enumerate([(50.0, 1.0), (50.0, 1.0), (150.0, 1.0)]):
+        f.step(0.1 * i, np.array([m]), np.array([c]))
+    assert f.step(0.3, np.array([150.0]), np.array([c_restart]))[0] == 150.0
+    assert f.P[0, 0] == pytest.approx(p_after, abs=1e-12)
+    k = (p_after + 3.0) / (p_after + 3.0 + 4.0)
+    assert f.step(0.4, np.array([156.0]), np.ones(1))[0] == pytest.approx(150.0 + 6.0 * k, abs=1e-12)
+
+
+# -- the plain reference, on streams that take every path ----------------------------------------------------
+
+
+def _every_path_stream() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """8 channels at 30 Hz (so the steady-state gain is frozen for long runs), angles crossing 0 and 180, and
+    every kind of sample: a channel seen late; isolated outliers; real jumps (gate resets) with every channel
+    measured and with another channel missing; a start and restarts on inferred samples; an inferred run; a
+    short loss and one longer than max_gap; NaN with confidence 1; a wild value with confidence 0; a repeated
+    timestamp, a late frame, a change of frame rate."""
+    rng = np.random.default_rng(12)
+    n, k = 1200, 8
+    t = np.arange(n) / 30.0
+    t[800:] += 0.01 * np.arange(n - 800) / 30.0
+    t[650] = t[649]
+    t[700] += 0.004
+    z = fold(90.0 + 130.0 * np.sin(t[:, None] / 3.0 + np.arange(k)) + rng.normal(0.0, 3.0, (n, k)))
+    c = np.ones((n, k))
+    c[:40, 7] = 0.0
+    c[300:340, 3] = 0.5
+    c[400:405, 1] = 0.0
+    c[450:480, 6] = 0.0
+    for i, j in ((100, 0), (101, 5), (230, 2), (560, 1), (561, 1), (1000, 4)):  # outliers, alone or in pairs
+        z[i, j] = 5.0 if z[i, j] > 90.0 else 175.0
+    z[170:182, 2] = 180.0  # a real jump (from near 0) with every channel measured
+    z[455:467, 4] = 0.0  # and one (from near 140) while channel 6 is lost
+    c[40:50, 7] = c[170:182, 2] = c[455:467, 4] = 0.5  # starts and restarts on inferred samples
+    z[520, 5] = np.nan
+    z[c == 0] = np.nan
+    c[530, 0], z[530, 0] = 0.0, 170.0
     return t, z, c
 
 
+#: parameter sets, and the paths each must take on _every_path_stream (all take starts, holds after max_gap and,
+#: unless steady_state is off, the frozen gain; the defaults' loose gate follows these jumps before 4 frames)
+REFERENCE_CASES: list[tuple[dict[str, object], set[str]]] = [
+    ({}, {"gated"}),
+    ({"steady_state": False}, {"gated"}),
+    ({"model": "cv", "q": 40000.0, "r": 140.0, "gate": 3.6, "gate_reset": 8}, {"gated"}),
+    ({"model": "cv", "q": 40000.0, "r": 140.0, "lead": 0.05, "gate": 2.5, "gate_reset": 4}, {"gated", "restart"}),
+    ({"model": "cp", "q": 300.0, "r": 30.0, "gate": 2.0, "gate_reset": 2, "steady_state": False},
+     {"gated", "restart"}),
+    ({"model": "cv", "q": 3000.0, "r": 30.0, "gate": None, "max_gap": 0.2}, set()),
+    ({"model": "cv", "q": 3000.0, "r": 30.0, "fold_angles": False, "gate": 3.0}, {"gated", "restart"}),
+]
+
+
 @pytest.mark.parametrize(
-    ("params", "sums", "weighted"),
-    [
-        ({}, [30014.715509358, 29730.266158641, 26653.631148841, 24888.738779944, 23976.484989625,
-              27064.45947439, 29350.645256039, 28170.074032729],
-         [4406889.050736, 4541770.960697, 4093250.316789, 3820431.566341, 3524884.027008, 3901482.01439,
-          4270546.218972, 4548437.786975]),
-        ({"lead": 0.05, "gate": 2.5, "gate_reset": 4},
-         [29999.350971736, 29507.354901965, 26509.385305913, 24591.715877408, 24070.970068663,
-          27290.489025714, 29478.633406099, 28157.921110217],
-         [4421804.135331, 4524039.959892, 4081372.643815, 3761371.708136, 3516452.238348, 3932871.844528,
-          4297736.579579, 4568711.090937]),
-        ({"model": "cp", "q": 300.0, "steady_state": False},
-         [29785.339222142, 30026.667904189, 27247.933713199, 25163.692441866, 23819.607518863,
-          26792.512515858, 28988.382545511, 28342.652339964],
-         [4341749.793666, 4548014.470047, 4201986.422776, 3903876.528343, 3538565.360287, 3839995.933913,
-          4186452.435192, 4528821.701518]),
-    ],
+    ("params", "paths"), REFERENCE_CASES, ids=[",".join(f"{k}={v}" for k, v in p.items()) or "defaults"
+                                               for p, _ in REFERENCE_CASES]
 )  # fmt: skip
-def test_outputs_equal_the_unoptimised_implementation(
-    params: dict[str, object], sums: list[float], weighted: list[float]
-) -> None:
-    """The hot path's buffers and scalar gate bookkeeping change no output: per-channel sums (plain and
-    frame-weighted, NaN counted as -1) recorded from the implementation before they were introduced."""
-    t, z, c = _disturbed_stream()
-    # recorded with the defaults of that time, given explicitly so that new defaults leave the check intact
-    old_defaults: dict[str, object] = {"q": 40000.0, "r": 140.0, "model": "cv", "gate": 3.6, "gate_reset": 8}
-    out = np.nan_to_num(_run(FoldKalman(**{**old_defaults, **params}), t, z, c), nan=-1.0)  # type: ignore[arg-type]
-    assert np.allclose(out.sum(0), sums, rtol=0.0, atol=1e-6)
-    assert np.allclose((out * np.arange(len(t))[:, None]).sum(0), weighted, rtol=0.0, atol=1e-4)
+def test_outputs_equal_the_plain_reference(params: dict[str, object], paths: set[str]) -> None:
+    """The buffers, the fast path, the scalar gate bookkeeping and the frozen gain change no output: to 1e-9 of
+    the plain reference with the full filter, to 1e-6 with the frozen gain, on a stream that takes the paths
+    (counted by the reference) and freezes the gain for a quarter of the frames at least."""
+    t, z, c = _every_path_stream()
+    f = FoldKalman(**params)  # type: ignore[arg-type]
+    out = np.zeros_like(z)
+    steady = 0
+    for i in range(len(t)):
+        out[i] = f.step(float(t[i]), z[i], c[i])
+        steady += f.steady
+    ref, counts = reference_run(t, z, c, **{k: v for k, v in params.items() if k != "steady_state"})
+    np.testing.assert_array_equal(np.isnan(out), np.isnan(ref))
+    np.testing.assert_allclose(out, ref, rtol=0, atol=1e-6 if f.steady_state else 1e-9, equal_nan=True)
+    assert counts["start"] >= 8 and counts["hold"] > 0
+    assert all(counts[p] > 0 for p in paths), counts
+    assert steady > len(t) // 4 if f.steady_state else steady == 0

@@ -25,7 +25,8 @@ Why each piece is there (how each was measured: docs/filters.md):
   snapping elsewhere). If the normalised innovation ``|y| / sqrt(S)`` exceeds ``gate`` the sample's R is
   inflated so that it sits exactly on the gate (a Huber-like bounded influence, cheaper and smoother than
   rejection). After ``gate_reset`` consecutive gated samples the channel restarts at the measurement: that
-  was a real jump.
+  was a real jump. The restart starts the channel as a first sample does (``theta = m``, no rate,
+  ``P00 = R``) and then takes that sample in (innovation 0), so ``P00 = R / 2``.
 * **Latency.** ``lead`` seconds of prediction (``theta + lead * rate``) cancel a known sensor delay (the
   Kinect v1 skeleton is about two frames late; our noise model's ``latency_frames``). The state is unchanged.
 * **Missing data.** Predicted through for up to ``max_gap`` seconds, then the rate is zeroed so the output
