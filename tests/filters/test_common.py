@@ -33,12 +33,12 @@ IDS = [f"{name}{'-' + '-'.join(f'{k}={v}' for k, v in p.items()) if p else ''}" 
 
 
 def _messy(seed: int, n_t: int = 300, k: int = 4) -> AngleSequence:
-    """Variable dt, per-channel gaps of different lengths, inferred samples, one channel starting late, angles
-    that cross 0 and 180 (folded as the VA folds them) on two channels."""
+    """Variable dt, per-channel gaps of different lengths, inferred samples, one channel starting late; values
+    around 0 on two channels, angles that cross 0 and 180 (folded as the VA folds them) on the others."""
     rng = np.random.default_rng(seed)
     t = np.cumsum(rng.uniform(0.02, 0.06, n_t))
-    v = 90 + 60 * np.sin(t[:, None] * rng.uniform(0.5, 2.0, k)) + rng.normal(0, 2, (n_t, k))
-    v[:, 2:] = 180.0 - np.abs(np.mod(v[:, 2:] + 60 * np.sin(t[:, None]), 360.0) - 180.0)
+    v = 40 * np.sin(t[:, None] * rng.uniform(0.5, 2.0, k)) + rng.normal(0, 2, (n_t, k))
+    v[:, 2:] = 180.0 - np.abs(np.mod(90.0 + 3.0 * v[:, 2:], 360.0) - 180.0)
     c = rng.choice([1.0, 0.5], (n_t, k), p=[0.8, 0.2])
     lost = rng.random((n_t, k)) < 0.1
     lost[100:130, 0] = True

@@ -330,6 +330,28 @@ def test_an_in_gate_sample_starts_the_count_of_gated_samples_again() -> None:
     assert np.all(out[:27] < 65.0) and out[27] == 120.0
 
 
+@pytest.mark.parametrize("other", ["seen late", "lost", "none"])
+def test_isolated_outliers_never_restart_a_channel_whatever_the_others_do(other: str) -> None:
+    """Channel 0 has an outlier every third frame (never two in a row) and gate_reset 4: it never restarts,
+    alone or beside a channel not yet seen or lost on those frames (the frames in between then take the
+    masked path, which must end a run of gated samples just as the every-channel path does)."""
+    n = 40
+    t = np.arange(n) / 30.0
+    z = np.full((n, 2), 90.0)
+    z[:, 1] = 2.0
+    c = np.ones((n, 2))
+    outliers = [5, 8, 11, 14, 17]
+    z[outliers, 0] = 170.0
+    if other == "seen late":
+        c[:30, 1], z[:30, 1] = 0.0, np.nan
+    elif other == "lost":
+        c[4:20, 1], z[4:20, 1] = 0.0, np.nan
+    together = _run(FoldKalman(q=10.0, r=4.0, gate=3.0, gate_reset=4), t, z, c)[:, 0]
+    alone = _run(FoldKalman(q=10.0, r=4.0, gate=3.0, gate_reset=4), t, z[:, 0])[:, 0]
+    assert np.all(np.abs(alone - 90.0) < 1.0)
+    np.testing.assert_array_equal(together, alone)
+
+
 def test_the_start_takes_the_measurement_confidence() -> None:
     """q = 30, r = 4, dt = 0.1 (q dt = 3), no gate. Started at confidence 0.5: P = r / 0.5 = 8; next frame P = 11,
     K = 11 / (11 + 4) on m = 56: 50 + 6 * 11/15 = 54.4. Started at confidence 1: P = 4 -> 7, K = 7/11."""

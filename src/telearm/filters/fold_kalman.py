@@ -391,6 +391,8 @@ class FoldKalman(Filter):
         if worst > self._g2:
             self._gated(m, c, y, s0, d2)
         else:
+            if self._any_out:  # every sample within the gate ends every run of gated ones, as on the fast path
+                self._n_out = [0] * self._k
             self._apply(y, s0)
 
     def _update_masked(self, m: FloatArray, c: FloatArray, ok: np.ndarray, t: float) -> None:
