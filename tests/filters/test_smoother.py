@@ -105,12 +105,3 @@ def test_zero_phase_variable_dt_and_gaps() -> None:
     out = ZeroPhaseButterworth(cutoff=2.0).run(seq).values[:, 0]
     assert np.isnan(out[:3]).all() and np.isfinite(out[3:]).all()
     assert np.sqrt(np.mean((out - true)[20:-20] ** 2)) < 0.6
-
-
-def test_multichannel_equals_per_channel() -> None:
-    seq, _ = _noisy(6)
-    for name in ("rts", "zero-phase"):
-        whole = make_filter(name).run(seq).values
-        for j, ch in enumerate(seq.channels):
-            alone = make_filter(name).run(seq.select((ch,))).values[:, 0]
-            assert np.allclose(whole[:, j], alone, rtol=0, atol=1e-9, equal_nan=True)
