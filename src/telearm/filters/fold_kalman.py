@@ -38,9 +38,10 @@ channel measured, gated or not) is a short fixed sequence of ufunc calls, the ma
 into preallocated buffers (a call that allocates or broadcasts costs more), with no reductions, masks or
 ``np.where``; the gate's per-channel decisions and counters are plain Python over K floats (``_gate_test``,
 ``_gated``). The constant-position model skips what is zero there (the rate, P01 and P11: predict is
-``P00 += q dt``, the update touches theta and P00 only). The arithmetic is the same, operation for
-operation, as the straightforward vectorised form (tests/filters/reference_fold_kalman.py): bit-identical
-output.
+``P00 += q dt``, the update touches theta and P00 only). None of this changes the arithmetic, only where it
+is done: tests/filters/reference_fold_kalman.py writes the same filter plainly, one channel at a time, and
+the two agree to rounding.
+
 **Steady state.** With a fixed frame interval and fixed confidences the covariance does not depend on the
 data: the Riccati recursion converges to a fixed P and a fixed gain. Once P stops changing (relative change
 at most ``STEADY_RTOL`` between two such frames) the filter keeps that gain and skips the covariance algebra
