@@ -383,12 +383,13 @@ def _every_path_stream() -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     every kind of sample: a channel seen late; isolated outliers; real jumps (gate resets) with every channel
     measured and with another channel missing; a start and restarts on inferred samples; an inferred run; a
     short loss and one longer than max_gap; NaN with confidence 1; a wild value with confidence 0; a repeated
-    timestamp, a late frame, a change of frame rate."""
+    timestamp, one from the past, a late frame, a change of frame rate."""
     rng = np.random.default_rng(12)
     n, k = 1200, 8
     t = np.arange(n) / 30.0
     t[800:] += 0.01 * np.arange(n - 800) / 30.0
     t[650] = t[649]
+    t[660] = t[658]  # a frame stamped in the past: taken in, nothing predicted
     t[700] += 0.004
     z = fold(90.0 + 130.0 * np.sin(t[:, None] / 3.0 + np.arange(k)) + rng.normal(0.0, 3.0, (n, k)))
     c = np.ones((n, k))
