@@ -311,8 +311,7 @@ def test_the_restart_comes_on_the_gate_reset_th_gated_sample_at_the_measurement(
     20 + gate_reset - 2 are gated (the output moves by a few degrees at most), frame 20 + gate_reset - 1 is
     the gate_reset-th gated sample in a row: the channel restarts there, exactly at the measurement, 120."""
     t = np.arange(40) / 30.0
-    out = _run(FoldKalman(q=10.0, r=4.0, gate=3.0, gate_reset=gate_reset), t, np.where(np.arange(40) < 20,
-               60.0, 120.0))[:, 0]  # fmt: skip
+    out = _run(FoldKalman(q=10.0, r=4.0, gate=3.0, gate_reset=gate_reset), t, _jump(20))[:, 0]
     restart = 20 + gate_reset - 1
     assert np.all(out[:20] == 60.0)
     assert np.all((out[20:restart] > 60.0) & (out[20:restart] < 65.0))
