@@ -51,6 +51,10 @@ class SafetyCounters:
     clamped: int = 0
     held: int = 0
     rested: int = 0
+    #: arm joints the retargeter's tracking gate rejected (tracking failures kept from the servos)
+    rejected: int = 0
+    #: arm-frames whose pose the robot could not reach (the nearest reachable pose was sent)
+    unreachable: int = 0
 
 
 class Safety:
@@ -102,6 +106,8 @@ class FrameResult:
     data: bytes
     states: tuple[str, ...]
     clamped: int
+    rejected: int = 0
+    unreachable: int = 0
 
 
 @dataclass
@@ -116,6 +122,9 @@ class BatchResult:
     data: list[bytes]
     counters: SafetyCounters
     servo_ids: tuple[int, ...] = field(default_factory=tuple)
+    #: per frame: joints rejected by the tracking gate, arms out of reach (zeros for the paper's VA)
+    rejected: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    unreachable: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
 
 class Pipeline:
@@ -142,6 +151,7 @@ class Pipeline:
 
     def reset(self) -> None:
         self.filter.reset()
+        self.vectorizer.reset()
         if self.joint_smoother is not None:
             self.joint_smoother.reset()
         self.safety = Safety(self.map, self.robot.rest_after_s, self.robot.rest_speed)
@@ -151,20 +161,34 @@ class Pipeline:
     def process(self, skeleton: Skeleton) -> FrameResult:
         """One live frame. Never raises on bad data: a frame that breaks a stage counts as untracked."""
         t = skeleton.timestamp
+        events: dict[str, int] = {}
         try:
-            values, conf = self.vectorizer.compute(skeleton.positions, skeleton.confidence, skeleton.joint_set)
-            if self.joint_smoother is not None:  # the raw angles stay what is reported; the filter sees these
-                smooth = self.joint_smoother.step(skeleton)
-                inp, conf = self.vectorizer.compute(smooth.positions, smooth.confidence, smooth.joint_set)
+            if self.vectorizer.stateful:  # one call a frame, in order: raw = what the filter sees
+                src = skeleton if self.joint_smoother is None else self.joint_smoother.step(skeleton)
+                angles = self.vectorizer.frame(src)
+                values = inp = angles.values
+                conf = angles.confidence
+                events = self.vectorizer.events()
             else:
-                inp = values
+                values, conf = self.vectorizer.compute(skeleton.positions, skeleton.confidence, skeleton.joint_set)
+                if self.joint_smoother is not None:  # the raw angles stay what is reported; the filter sees these
+                    smooth = self.joint_smoother.step(skeleton)
+                    inp, conf = self.vectorizer.compute(smooth.positions, smooth.confidence, smooth.joint_set)
+                else:
+                    inp = values
             filtered = self.filter.step(t, inp, conf)
         except (ValueError, FloatingPointError, IndexError, KeyError):
             self.safety.counters.bad_frames += 1
             values, conf, filtered = self._nan_angles, self._zero_conf, self._nan_angles
-        return self._finish(t, values, conf, filtered)
+        rejected, unreachable = events.get("rejected", 0), events.get("unreachable", 0)
+        self.safety.counters.rejected += rejected
+        self.safety.counters.unreachable += unreachable
+        return self._finish(t, values, conf, filtered, rejected, unreachable)
 
-    def _finish(self, t: float, values: FloatArray, conf: FloatArray, filtered: FloatArray) -> FrameResult:
+    def _finish(
+        self, t: float, values: FloatArray, conf: FloatArray, filtered: FloatArray, rejected: int = 0,
+        unreachable: int = 0,
+    ) -> FrameResult:  # fmt: skip
         servo_deg, clamped = self.map.apply(filtered)
         valid = (conf[self.map.columns] > 0) & np.isfinite(servo_deg)
         n_clamped = int(np.sum(clamped & valid))
@@ -175,7 +199,7 @@ class Pipeline:
         data = self._encode(commands, self.robot.checksum) if commands else b""
         return FrameResult(
             t, Angles(t, values, conf, self.vectorizer.channels), filtered, targets, commands, data,
-            tuple(states), n_clamped,
+            tuple(states), n_clamped, rejected, unreachable,
         )  # fmt: skip
 
     def shutdown_bytes(self) -> bytes:
@@ -187,9 +211,19 @@ class Pipeline:
     def run_batch(self, seq: SkeletonSequence) -> BatchResult:
         """The same computation as ``process`` frame by frame, vectorised where the stages allow."""
         self.reset()
-        raw = self.vectorizer.sequence(seq)
         js = self.joint_smoother
-        filtered = self.filter.run(raw if js is None else self.vectorizer.sequence(js.run(seq)))
+        zeros = np.zeros(len(seq), dtype=np.int64)
+        if self.vectorizer.stateful:  # as in process: the vectorizer sees the joint stage's output, once
+            raw = self.vectorizer.sequence(seq if js is None else js.run(seq))
+            events = self.vectorizer.events_per_frame()
+            filtered = self.filter.run(raw)
+        else:
+            raw = self.vectorizer.sequence(seq)
+            events = {}
+            filtered = self.filter.run(raw if js is None else self.vectorizer.sequence(js.run(seq)))
+        rejected, unreachable = events.get("rejected", zeros), events.get("unreachable", zeros)
+        self.safety.counters.rejected += int(rejected.sum())
+        self.safety.counters.unreachable += int(unreachable.sum())
         servo_deg, clamped = self.map.apply(filtered.values)
         valid = (raw.confidence[:, self.map.columns] > 0) & np.isfinite(servo_deg)
         self.safety.counters.clamped += int(np.sum(clamped & valid))
@@ -206,8 +240,9 @@ class Pipeline:
             cmds = [c for c, s in zip(self.map.commands(targets, spd), send, strict=True) if s]
             data.append(self._encode(cmds, self.robot.checksum) if cmds else b"")
         return BatchResult(
-            raw, filtered, sent, speeds, states, data, self.safety.counters, tuple(int(i) for i in self.map.ids)
-        )
+            raw, filtered, sent, speeds, states, data, self.safety.counters, tuple(int(i) for i in self.map.ids),
+            rejected, unreachable,
+        )  # fmt: skip
 
 
 # -- the real-time loop ----------------------------------------------------------------------------------

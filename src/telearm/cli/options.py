@@ -21,7 +21,7 @@ from telearm.errors import ParameterError
 from telearm.filters import FILTERS, filter_class, make_filter, make_joint_smoother, smoothing_label
 from telearm.pipeline import Pipeline
 from telearm.servo import load_robot
-from telearm.vectorize import make_vectorizer
+from telearm.vectorize import Vectorizer, make_vectorizer
 
 ParamValue = bool | int | float | str | None
 
@@ -32,6 +32,10 @@ DEFAULT_ROBOT = "robots/telebot.toml"
 DEFAULT_FILTER, DEFAULT_JOINT_FILTER = "telearm", "none"
 #: What evaluation compares against when no filter is named: the paper's own filter.
 EVAL_DEFAULT_FILTER = "paper-lkf"
+#: Skeleton -> channels: ``kinematic`` (the robot's joint angles that reproduce the operator's segment
+#: directions, telearm.vectorize.kinematic) by default; ``paper`` is the paper's VA, as published.
+RETARGETERS: tuple[str, ...] = ("kinematic", "paper")
+DEFAULT_RETARGET = "kinematic"
 
 
 def parse_value(text: str) -> ParamValue:
@@ -105,6 +109,7 @@ class PipelineSpec:
     params: dict[str, ParamValue] = field(default_factory=dict)
     joint_filter: str = DEFAULT_JOINT_FILTER
     joint_params: dict[str, ParamValue] = field(default_factory=dict)
+    retarget: str = DEFAULT_RETARGET
 
     @property
     def label(self) -> str:
@@ -133,6 +138,7 @@ def spec_from_args(args: argparse.Namespace, default_filter: str = DEFAULT_FILTE
         params=params,
         joint_filter=j,
         joint_params=parse_params(getattr(args, "joint_param", None), "--joint-param"),
+        retarget=getattr(args, "retarget", None) or DEFAULT_RETARGET,
     )
 
 
@@ -142,17 +148,36 @@ def robot_path(arg: str) -> Path:
     return p if p.exists() or p.is_absolute() else REPO / p
 
 
+def filter_params(spec: PipelineSpec) -> dict[str, ParamValue]:
+    """The angle filter's parameters for ``spec``'s retargeter. The kinematic retargeter's channels are signed,
+    continuous joint angles: the ``telearm`` filter's fold (made for the VA's unsigned 0..180 angles) would
+    reflect a joint angle of -30 degrees to +30, so it is switched off there unless asked for."""
+    params = dict(spec.params)
+    if spec.retarget == "kinematic" and spec.filter == "telearm":
+        params.setdefault("fold_angles", False)
+    return params
+
+
 def build_pipeline(spec: PipelineSpec) -> Pipeline:
-    """The live/batch pipeline of ``spec``: the paper's VA, the chosen filters, the robot's servo map."""
+    """The live/batch pipeline of ``spec``: the retargeter (kinematic or the paper's VA), the chosen filters,
+    the robot's servo map."""
     robot = load_robot(robot_path(spec.robot))
-    va = make_vectorizer("paper")
+    if spec.retarget not in RETARGETERS:
+        raise ParameterError(f"unknown retargeter {spec.retarget!r}; known: {', '.join(RETARGETERS)}")
+    if spec.retarget == "kinematic":
+        from telearm.kinematics import load_robot_model
+        from telearm.vectorize.kinematic import KinematicRetargeter
+
+        va: Vectorizer = KinematicRetargeter(load_robot_model(robot))
+    else:
+        va = make_vectorizer("paper")
     try:
         joints = (
             make_joint_smoother(spec.joint_filter, **({"joints": va.inputs} | spec.joint_params))
             if spec.joint_filter != "none"
             else None
         )
-        angle_filter = make_filter(spec.filter, **spec.params)
+        angle_filter = make_filter(spec.filter, **filter_params(spec))
     except (TypeError, ValueError) as e:
         raise ParameterError(str(e)) from None
     return Pipeline(va, angle_filter, robot, joint_smoother=joints)
@@ -174,9 +199,20 @@ def add_filter_options(p: argparse.ArgumentParser, default: str = DEFAULT_FILTER
     )
 
 
+def add_retarget_option(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--retarget",
+        default=DEFAULT_RETARGET,
+        choices=RETARGETERS,
+        help="kinematic: the robot's joint angles that put its arms along the operator's (IK on the robot's "
+        "chains); paper: the paper's VA angles through its map() (default: %(default)s)",
+    )
+
+
 def add_pipeline_options(p: argparse.ArgumentParser) -> None:
-    """The robot file and the filtering options: what :func:`spec_from_args` reads."""
+    """The robot file, the retargeter and the filtering options: what :func:`spec_from_args` reads."""
     p.add_argument("--robot", default=DEFAULT_ROBOT, help="robot description TOML (default: %(default)s)")
+    add_retarget_option(p)
     add_filter_options(p)
 
 
@@ -192,7 +228,8 @@ def positive_baud(text: str) -> int:
 
 
 __all__: Sequence[str] = [
-    "DEFAULT_FILTER", "DEFAULT_JOINT_FILTER", "DEFAULT_ROBOT", "EVAL_DEFAULT_FILTER", "ParamValue", "PipelineSpec",
-    "add_filter_options", "add_pipeline_options", "build_pipeline", "check_filter_params", "parse_params",
+    "DEFAULT_FILTER", "DEFAULT_JOINT_FILTER", "DEFAULT_RETARGET", "DEFAULT_ROBOT", "EVAL_DEFAULT_FILTER",
+    "RETARGETERS", "ParamValue", "PipelineSpec", "add_filter_options", "add_pipeline_options",
+    "add_retarget_option", "build_pipeline", "check_filter_params", "filter_params", "parse_params",
     "parse_value", "positive_baud", "resolve_smoothing", "robot_path", "spec_from_args",
 ]  # fmt: skip

@@ -24,6 +24,21 @@ class Vectorizer(ABC):
     channels: tuple[str, ...]
     #: The canonical joints it reads (a joint stage before it need smooth no others).
     inputs: tuple[str, ...] = ()
+    #: True for vectorizers that keep state from frame to frame (a tracking gate, an IK solver that starts from
+    #: its last solution): the pipeline then calls ``frame`` once per frame in order, ``reset`` when it starts
+    #: over, and ``sequence`` for a whole recording from a fresh state.
+    stateful: bool = False
+
+    def reset(self) -> None:  # noqa: B027 (a hook: stateless vectorizers have nothing to forget)
+        """Forget all state (stateless vectorizers have none)."""
+
+    def events(self) -> dict[str, int]:
+        """What the last ``frame`` counted (e.g. ``{"rejected": 1, "unreachable": 0}``); none by default."""
+        return {}
+
+    def events_per_frame(self) -> dict[str, NDArray[np.int64]]:
+        """The same counts, per frame, of the last ``sequence``; none by default."""
+        return {}
 
     @abstractmethod
     def compute(

@@ -1,0 +1,168 @@
+"""The ``kinematic`` retargeter: the robot's joint angles that point its arms where the operator's arms point.
+
+Per frame: the tracking gate (``telearm.pose.gate``) rejects arm joints no arm could have produced; the arm
+pose (``telearm.pose``) gives each upper arm's and forearm's unit direction in the operator's torso frame;
+the robot's own arm chain (``telearm.kinematics``, ``ArmChain.solve``) turns them into joint angles, from the
+previous solution, so the angles are signed and continuous (no folds; at a straight elbow the upper-arm
+rotation is free and is held; out of reach: the nearest reachable pose, counted). Channels are the robot's
+joint names (``right.shoulder_pitch``, ...) in degrees; the servo map drives each servo from its joint.
+
+Confidence per joint: the joints between the torso and the elbow (``ArmChain.n_upper``) set the upper arm's
+direction alone, so they carry the upper arm's confidence; the rest also need the forearm (the lower of the
+two). A joint whose segments are unconfident is NaN with confidence 0, so its servo holds. While only the
+forearm is missing, the solve uses the last confident forearm direction (the held joints stay where they were).
+
+The gate and the solver keep state: ``frame`` (live) and ``sequence`` (a whole recording from a fresh state)
+give the same numbers. ``compute`` has no timestamps, so it runs the gate without its speed test.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from telearm.angles import Angles, AngleSequence
+from telearm.kinematics import ArmChain, RobotModel
+from telearm.pose.arm_pose import ARMS, arm_joints, pose_from_joints
+from telearm.pose.body_frame import FRAME_JOINTS, body_frame
+from telearm.pose.gate import TrackingGate
+from telearm.skeleton import JointSet, Skeleton, SkeletonSequence
+from telearm.vectorize.base import Vectorizer
+
+FloatArray = NDArray[np.float64]
+
+_ARM_INPUTS = (
+    "ShoulderRight", "ElbowRight", "WristRight", "HandRight", "ShoulderLeft", "ElbowLeft", "WristLeft", "HandLeft",
+)  # fmt: skip
+
+
+@dataclass
+class RetargetCounters:
+    """Frames (per arm) whose pose the robot could not reach, and the gate's rejections."""
+
+    unreachable: dict[str, int] = field(default_factory=dict)
+    solved: dict[str, int] = field(default_factory=dict)
+
+
+class KinematicRetargeter(Vectorizer):
+    """Operator segment directions -> the robot's joint angles (module docstring)."""
+
+    stateful = True
+
+    def __init__(self, model: RobotModel, gate: TrackingGate | None = None, use_gate: bool = True) -> None:
+        self.model = model
+        self.arms: list[tuple[str, ArmChain]] = [(side, model.arms[side]) for side in ARMS if side in model.arms]
+        if not self.arms:
+            raise ValueError(f"robot {model.name} has no arm chains: the kinematic retargeter needs [arm.*]")
+        self.channels = tuple(n for _, chain in self.arms for n in chain.joint_names)
+        self.inputs = tuple(dict.fromkeys(FRAME_JOINTS + _ARM_INPUTS))
+        self.gate = gate if gate is not None else TrackingGate()
+        self.use_gate = bool(use_gate)
+        seg = {"right": (0, 1), "left": (2, 3)}
+        self._plan = []
+        start = 0
+        for side, chain in self.arms:
+            n = chain.n_joints
+            self._plan.append((side, chain, seg[side][0], seg[side][1], slice(start, start + n), chain.n_upper))
+            start += n
+        self.reset()
+
+    def reset(self) -> None:
+        self.gate.reset()
+        self._q: dict[str, FloatArray] = {side: chain.zero.copy() for side, chain in self.arms}
+        self._fore: dict[str, FloatArray | None] = {side: None for side, _ in self.arms}
+        self.counters = RetargetCounters(
+            unreachable={side: 0 for side, _ in self.arms}, solved={side: 0 for side, _ in self.arms}
+        )
+        self.last_unreachable = 0  #: arms out of reach in the last frame
+        self._rejected_pf = np.zeros(0, dtype=np.int64)
+        self._unreachable_pf = np.zeros(0, dtype=np.int64)
+
+    def events(self) -> dict[str, int]:
+        """Arm joints the gate rejected and arms out of reach, in the last frame."""
+        return {"rejected": self.gate.last_rejected, "unreachable": self.last_unreachable}
+
+    def events_per_frame(self) -> dict[str, NDArray[np.int64]]:
+        return {"rejected": self._rejected_pf, "unreachable": self._unreachable_pf}
+
+    # -- one frame -------------------------------------------------------------------------------------
+
+    def step(
+        self, t: float, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
+    ) -> tuple[FloatArray, FloatArray]:
+        """Joint angles (K,) degrees and confidences (K,) for one frame at ``t`` seconds (NaN: no speed test)."""
+        pos = np.asarray(positions, dtype=np.float64)
+        conf = np.asarray(confidence, dtype=np.float64)
+        if self.use_gate:
+            conf = self.gate.step(t, pos, conf, joint_set)
+        joints, jconf = arm_joints(pos, conf, joint_set)
+        pose = pose_from_joints(joints, jconf, body_frame(pos, conf, joint_set))
+        values = np.full(len(self.channels), np.nan)
+        out_conf = np.zeros(len(self.channels))
+        self.last_unreachable = 0
+        for side, chain, iu, if_, cols, n_upper in self._plan:
+            cu, cf = float(pose.confidence[iu]), float(pose.confidence[if_])
+            if cu <= 0.0:
+                continue
+            up = pose.directions[iu]
+            if cf > 0.0:
+                fore = pose.directions[if_]
+                self._fore[side] = fore
+            else:
+                last = self._fore[side]
+                fore = last if last is not None else up
+            res = chain.solve(up, fore, self._q[side])
+            q = np.asarray(res.q, dtype=np.float64)
+            self._q[side] = q
+            self.counters.solved[side] += 1
+            if not bool(res.reachable):
+                self.counters.unreachable[side] += 1
+                self.last_unreachable += 1
+            deg = np.degrees(q)
+            c = np.full(len(deg), min(cu, cf))
+            c[:n_upper] = cu
+            v = np.where(c > 0, deg, np.nan)
+            values[cols] = v
+            out_conf[cols] = c
+        return values, out_conf
+
+    def frame(self, skeleton: Skeleton) -> Angles:
+        values, conf = self.step(skeleton.timestamp, skeleton.positions, skeleton.confidence, skeleton.joint_set)
+        return Angles(skeleton.timestamp, values, conf, self.channels)
+
+    def sequence(self, seq: SkeletonSequence) -> AngleSequence:
+        """A whole recording from a fresh state (the same numbers as ``frame`` on each frame in turn)."""
+        self.reset()
+        values = np.empty((len(seq), len(self.channels)))
+        conf = np.empty_like(values)
+        rejected = np.zeros(len(seq), dtype=np.int64)
+        unreachable = np.zeros(len(seq), dtype=np.int64)
+        for i in range(len(seq)):
+            values[i], conf[i] = self.step(
+                float(seq.timestamps[i]), seq.positions[i], seq.confidence[i], seq.joint_set
+            )
+            rejected[i] = self.gate.last_rejected
+            unreachable[i] = self.last_unreachable
+        self._rejected_pf, self._unreachable_pf = rejected, unreachable
+        return AngleSequence(seq.timestamps, values, conf, self.channels)
+
+    def compute(
+        self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
+    ) -> tuple[FloatArray, FloatArray]:
+        """Frames ``(J, 3)`` or ``(T, J, 3)`` in order, continuing the current state; without timestamps, so the
+        gate's speed test is off (use ``frame``/``sequence`` for that)."""
+        p = np.asarray(positions, dtype=np.float64)
+        c = np.asarray(confidence, dtype=np.float64)
+        if p.ndim == 2:
+            return self.step(math.nan, p, c, joint_set)
+        flat_p = p.reshape(-1, *p.shape[-2:])
+        flat_c = c.reshape(-1, c.shape[-1])
+        out = [self.step(math.nan, a, b, joint_set) for a, b in zip(flat_p, flat_c, strict=True)]
+        lead = p.shape[:-2]
+        values = np.stack([o[0] for o in out]).reshape(*lead, len(self.channels))
+        conf = np.stack([o[1] for o in out]).reshape(*lead, len(self.channels))
+        return values, conf
+
