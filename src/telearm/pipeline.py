@@ -125,6 +125,8 @@ class BatchResult:
     #: per frame: joints rejected by the tracking gate, arms out of reach (zeros for the paper's VA)
     rejected: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     unreachable: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    #: everything the vectorizer counted per frame (``Vectorizer.events_per_frame``), e.g. ``unreachable.left``
+    events: dict[str, NDArray[np.int64]] = field(default_factory=dict)
 
 
 class Pipeline:
@@ -241,7 +243,7 @@ class Pipeline:
             data.append(self._encode(cmds, self.robot.checksum) if cmds else b"")
         return BatchResult(
             raw, filtered, sent, speeds, states, data, self.safety.counters, tuple(int(i) for i in self.map.ids),
-            rejected, unreachable,
+            rejected, unreachable, events,
         )  # fmt: skip
 
 

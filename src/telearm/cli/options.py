@@ -21,7 +21,7 @@ from telearm.errors import ParameterError
 from telearm.filters import FILTERS, filter_class, make_filter, make_joint_smoother, smoothing_label
 from telearm.pipeline import Pipeline
 from telearm.servo import load_robot
-from telearm.vectorize import Vectorizer, make_vectorizer
+from telearm.vectorize import RETARGETERS, make_retargeter
 
 ParamValue = bool | int | float | str | None
 
@@ -32,9 +32,8 @@ DEFAULT_ROBOT = "robots/telebot.toml"
 DEFAULT_FILTER, DEFAULT_JOINT_FILTER = "telearm", "none"
 #: What evaluation compares against when no filter is named: the paper's own filter.
 EVAL_DEFAULT_FILTER = "paper-lkf"
-#: Skeleton -> channels: ``kinematic`` (the robot's joint angles that reproduce the operator's segment
-#: directions, telearm.vectorize.kinematic) by default; ``paper`` is the paper's VA, as published.
-RETARGETERS: tuple[str, ...] = ("kinematic", "paper")
+#: Skeleton -> channels (``RETARGETERS``): ``kinematic`` (the robot's joint angles that reproduce the operator's
+#: segment directions, telearm.vectorize.kinematic) by default; ``paper`` is the paper's VA, as published.
 DEFAULT_RETARGET = "kinematic"
 
 
@@ -149,13 +148,13 @@ def robot_path(arg: str) -> Path:
 
 
 def filter_params(spec: PipelineSpec) -> dict[str, ParamValue]:
-    """The angle filter's parameters for ``spec``'s retargeter. The kinematic retargeter's channels are signed,
-    continuous joint angles: the ``telearm`` filter's fold (made for the VA's unsigned 0..180 angles) would
-    reflect a joint angle of -30 degrees to +30, so it is switched off there unless asked for."""
-    params = dict(spec.params)
-    if spec.retarget == "kinematic" and spec.filter == "telearm":
-        params.setdefault("fold_angles", False)
-    return params
+    """The angle filter's parameters for ``spec``'s retargeter: on the kinematic retargeter's joint angles the
+    ``telearm`` filter's fold is off unless asked for (``vectorize.kinematic.JOINT_ANGLE_FILTER_PARAMS``)."""
+    if spec.retarget == "kinematic":
+        from telearm.vectorize.kinematic import joint_angle_filter_params
+
+        return joint_angle_filter_params(spec.filter, spec.params)
+    return dict(spec.params)
 
 
 def build_pipeline(spec: PipelineSpec) -> Pipeline:
@@ -164,13 +163,7 @@ def build_pipeline(spec: PipelineSpec) -> Pipeline:
     robot = load_robot(robot_path(spec.robot))
     if spec.retarget not in RETARGETERS:
         raise ParameterError(f"unknown retargeter {spec.retarget!r}; known: {', '.join(RETARGETERS)}")
-    if spec.retarget == "kinematic":
-        from telearm.kinematics import load_robot_model
-        from telearm.vectorize.kinematic import KinematicRetargeter
-
-        va: Vectorizer = KinematicRetargeter(load_robot_model(robot))
-    else:
-        va = make_vectorizer("paper")
+    va = make_retargeter(spec.retarget, robot)
     try:
         joints = (
             make_joint_smoother(spec.joint_filter, **({"joints": va.inputs} | spec.joint_params))

@@ -19,7 +19,9 @@ give the same numbers. ``compute`` has no timestamps, so it runs the gate withou
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -33,6 +35,17 @@ from telearm.skeleton import JointSet, Skeleton, SkeletonSequence
 from telearm.vectorize.base import Vectorizer
 
 FloatArray = NDArray[np.float64]
+
+#: Filter parameters the kinematic retargeter's channels need: the ``telearm`` filter's fold is made for the
+#: paper's unsigned 0..180 angles and would reflect a joint angle of -30 degrees to +30 (and every joint angle
+#: that crosses 0 or 180 back into range); on continuous joint angles it is off. Any other filter runs as given.
+JOINT_ANGLE_FILTER_PARAMS: dict[str, dict[str, Any]] = {"telearm": {"fold_angles": False}}
+
+
+def joint_angle_filter_params(filter_name: str, params: Mapping[str, Any]) -> dict[str, Any]:
+    """``params`` with :data:`JOINT_ANGLE_FILTER_PARAMS` filled in where not given explicitly."""
+    return JOINT_ANGLE_FILTER_PARAMS.get(filter_name, {}) | dict(params)
+
 
 _ARM_INPUTS = (
     "ShoulderRight", "ElbowRight", "WristRight", "HandRight", "ShoulderLeft", "ElbowLeft", "WristLeft", "HandLeft",
@@ -79,14 +92,19 @@ class KinematicRetargeter(Vectorizer):
         )
         self.last_unreachable = 0  #: arms out of reach in the last frame
         self._rejected_pf = np.zeros(0, dtype=np.int64)
-        self._unreachable_pf = np.zeros(0, dtype=np.int64)
+        self._unreachable_pf = np.zeros((0, len(self.arms)), dtype=np.int64)
+        self._unreachable_arms = [False] * len(self.arms)
 
     def events(self) -> dict[str, int]:
         """Arm joints the gate rejected and arms out of reach, in the last frame."""
         return {"rejected": self.gate.last_rejected, "unreachable": self.last_unreachable}
 
     def events_per_frame(self) -> dict[str, NDArray[np.int64]]:
-        return {"rejected": self._rejected_pf, "unreachable": self._unreachable_pf}
+        """Per frame of the last ``sequence``: ``rejected``, ``unreachable`` (arms), ``unreachable.<side>``."""
+        out = {"rejected": self._rejected_pf, "unreachable": self._unreachable_pf.sum(axis=1)}
+        for k, (side, _) in enumerate(self.arms):
+            out[f"unreachable.{side}"] = self._unreachable_pf[:, k]
+        return out
 
     # -- one frame -------------------------------------------------------------------------------------
 
@@ -103,7 +121,8 @@ class KinematicRetargeter(Vectorizer):
         values = np.full(len(self.channels), np.nan)
         out_conf = np.zeros(len(self.channels))
         self.last_unreachable = 0
-        for side, chain, iu, if_, cols, n_upper in self._plan:
+        for k, (side, chain, iu, if_, cols, n_upper) in enumerate(self._plan):
+            self._unreachable_arms[k] = False
             cu, cf = float(pose.confidence[iu]), float(pose.confidence[if_])
             if cu <= 0.0:
                 continue
@@ -121,6 +140,7 @@ class KinematicRetargeter(Vectorizer):
             if not bool(res.reachable):
                 self.counters.unreachable[side] += 1
                 self.last_unreachable += 1
+                self._unreachable_arms[k] = True
             deg = np.degrees(q)
             c = np.full(len(deg), min(cu, cf))
             c[:n_upper] = cu
@@ -139,13 +159,13 @@ class KinematicRetargeter(Vectorizer):
         values = np.empty((len(seq), len(self.channels)))
         conf = np.empty_like(values)
         rejected = np.zeros(len(seq), dtype=np.int64)
-        unreachable = np.zeros(len(seq), dtype=np.int64)
+        unreachable = np.zeros((len(seq), len(self.arms)), dtype=np.int64)
         for i in range(len(seq)):
             values[i], conf[i] = self.step(
                 float(seq.timestamps[i]), seq.positions[i], seq.confidence[i], seq.joint_set
             )
             rejected[i] = self.gate.last_rejected
-            unreachable[i] = self.last_unreachable
+            unreachable[i] = self._unreachable_arms
         self._rejected_pf, self._unreachable_pf = rejected, unreachable
         return AngleSequence(seq.timestamps, values, conf, self.channels)
 
