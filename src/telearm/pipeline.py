@@ -151,6 +151,11 @@ class Pipeline:
         self._nan_angles = np.full(len(vectorizer.channels), np.nan)
         self._zero_conf = np.zeros(len(vectorizer.channels))
 
+    @property
+    def causal(self) -> bool:
+        """Whether every stage can run frame by frame (a live run needs it): no offline smoother anywhere."""
+        return self.filter.causal and bool(getattr(self.vectorizer, "causal", True))
+
     def reset(self) -> None:
         self.filter.reset()
         self.vectorizer.reset()

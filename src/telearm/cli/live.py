@@ -117,10 +117,11 @@ def _settle(link: Link, timeout_s: float) -> Reply | None:
 def live(
     args: argparse.Namespace, port: str, frames_in: Iterable[Skeleton], total: int, source: str, quiet: bool
 ) -> LiveResult:
-    pipe = build_pipeline(spec_from_args(args))
-    if not pipe.filter.causal:
+    spec = spec_from_args(args)
+    pipe = build_pipeline(spec)
+    if not pipe.causal:
         raise ParameterError(
-            f"filter {pipe.filter.name!r} is an offline smoother; a live run needs a causal filter"
+            f"filter {spec.filter!r} is an offline smoother; a live run needs a causal filter"
         )
     frames: list[FrameResult] = []
     status = LiveStatus(total, frames_in, quiet)

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from telearm.errors import ParameterError
-from telearm.filters import FILTERS, filter_class, make_filter, make_joint_smoother, smoothing_label
+from telearm.errors import ParameterError, TelearmError
+from telearm.filters import FILTERS, filter_class, make_joint_smoother, smoothing_label
 from telearm.pipeline import Pipeline
 from telearm.servo import load_robot
 from telearm.vectorize import RETARGETERS, make_retargeter
@@ -147,30 +147,21 @@ def robot_path(arg: str) -> Path:
     return p if p.exists() or p.is_absolute() else REPO / p
 
 
-def filter_params(spec: PipelineSpec) -> dict[str, ParamValue]:
-    """The angle filter's parameters for ``spec``'s retargeter: on the kinematic retargeter's joint angles the
-    ``telearm`` filter's fold is off unless asked for (``vectorize.kinematic.JOINT_ANGLE_FILTER_PARAMS``)."""
-    if spec.retarget == "kinematic":
-        from telearm.vectorize.kinematic import joint_angle_filter_params
-
-        return joint_angle_filter_params(spec.filter, spec.params)
-    return dict(spec.params)
-
-
 def build_pipeline(spec: PipelineSpec) -> Pipeline:
     """The live/batch pipeline of ``spec``: the retargeter (kinematic or the paper's VA), the chosen filters,
     the robot's servo map."""
     robot = load_robot(robot_path(spec.robot))
     if spec.retarget not in RETARGETERS:
         raise ParameterError(f"unknown retargeter {spec.retarget!r}; known: {', '.join(RETARGETERS)}")
-    va = make_retargeter(spec.retarget, robot)
     try:
+        va, angle_filter = make_retargeter(spec.retarget, robot, spec.filter, spec.params)
         joints = (
             make_joint_smoother(spec.joint_filter, **({"joints": va.inputs} | spec.joint_params))
             if spec.joint_filter != "none"
             else None
         )
-        angle_filter = make_filter(spec.filter, **filter_params(spec))
+    except TelearmError:
+        raise  # a robot file without arm chains, ...: already a clear user error
     except (TypeError, ValueError) as e:
         raise ParameterError(str(e)) from None
     return Pipeline(va, angle_filter, robot, joint_smoother=joints)
@@ -223,6 +214,6 @@ def positive_baud(text: str) -> int:
 __all__: Sequence[str] = [
     "DEFAULT_FILTER", "DEFAULT_JOINT_FILTER", "DEFAULT_RETARGET", "DEFAULT_ROBOT", "EVAL_DEFAULT_FILTER",
     "RETARGETERS", "ParamValue", "PipelineSpec", "add_filter_options", "add_pipeline_options",
-    "add_retarget_option", "build_pipeline", "check_filter_params", "filter_params", "parse_params",
+    "add_retarget_option", "build_pipeline", "check_filter_params", "parse_params",
     "parse_value", "positive_baud", "resolve_smoothing", "robot_path", "spec_from_args",
 ]  # fmt: skip

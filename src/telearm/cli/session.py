@@ -133,9 +133,9 @@ def _session(
 def _pipeline(args: argparse.Namespace) -> tuple[PipelineSpec, Pipeline]:
     spec = spec_from_args(args)
     pipe = build_pipeline(spec)
-    if not pipe.filter.causal:
+    if not pipe.causal:
         raise ParameterError(
-            f"filter {pipe.filter.name!r} is an offline smoother; a live run needs a causal filter"
+            f"filter {spec.filter!r} is an offline smoother; a live run needs a causal filter"
         )
     return spec, pipe
 

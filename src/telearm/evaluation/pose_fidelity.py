@@ -43,7 +43,7 @@ from telearm.evaluation.groundtruth import (
     vicon_joint_skeleton,
 )
 from telearm.evaluation.noise import KinectNoise, preset
-from telearm.filters import make_filter, make_joint_smoother
+from telearm.filters import make_joint_smoother
 from telearm.kinematics import RobotModel, load_robot_model
 from telearm.pipeline import BatchResult, Pipeline
 from telearm.pose import SEGMENTS, arm_pose
@@ -52,7 +52,6 @@ from telearm.pose.body_frame import unit
 from telearm.servo import Robot, load_robot
 from telearm.skeleton import SkeletonSequence, to_canonical
 from telearm.vectorize import make_retargeter
-from telearm.vectorize.kinematic import joint_angle_filter_params
 
 FloatArray = NDArray[np.float64]
 
@@ -166,14 +165,11 @@ def drive(
     joint_params: Mapping[str, Any] | None = None,
 ) -> Driven:
     """``seq`` through the whole pipeline with ``retarget``, and FK of the commands it sent."""
-    va = make_retargeter(retarget, robot)
-    p = dict(params or {})
-    if retarget == "kinematic":
-        p = joint_angle_filter_params(filter_name, p)
+    va, angle_filter = make_retargeter(retarget, robot, filter_name, params)
     joints = None
     if joint_filter != "none":
         joints = make_joint_smoother(joint_filter, **({"joints": va.inputs} | dict(joint_params or {})))
-    pipe = Pipeline(va, make_filter(filter_name, **p), robot, joint_smoother=joints)
+    pipe = Pipeline(va, angle_filter, robot, joint_smoother=joints)
     batch = pipe.run_batch(seq)
     return Driven(retarget, batch, robot_directions(model, batch.servo))
 

@@ -7,10 +7,11 @@ a keyword to either name.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from functools import partial
 from typing import TYPE_CHECKING, Any
 
+from telearm.filters import Filter, make_filter
 from telearm.vectorize.base import Vectorizer
 from telearm.vectorize.paper import PaperVectorizer
 
@@ -27,16 +28,30 @@ VECTORIZERS: dict[str, Callable[..., Vectorizer]] = {
 RETARGETERS: tuple[str, ...] = ("kinematic", "paper")
 
 
-def make_retargeter(name: str, robot: Robot) -> Vectorizer:
-    """The skeleton -> channels stage for ``robot``: ``kinematic`` (its joint angles, from its arm chains) or
-    ``paper`` (the paper's VA angles, which its servo map turns into servo degrees)."""
+def make_retargeter(
+    name: str, robot: Robot, filter_name: str = "none", params: Mapping[str, Any] | None = None
+) -> tuple[Vectorizer, Filter]:
+    """The skeleton -> channels stage for ``robot`` and the filter the pipeline runs after it.
+
+    ``kinematic``: the robot's joint angles from its arm chains; the filter ``filter_name`` smooths the
+    operator's segment directions inside it (before the solve, where filtering is well defined) and the
+    pipeline's filter is ``none``. ``paper``: the paper's VA angles, filtered by ``filter_name`` after it, as
+    the paper does."""
+    p = dict(params or {})
     if name == "kinematic":
         from telearm.kinematics import load_robot_model
-        from telearm.vectorize.kinematic import KinematicRetargeter
+        from telearm.vectorize.kinematic import PAPER_ONLY_FILTERS, KinematicRetargeter, continuous_filter_params
 
-        return KinematicRetargeter(load_robot_model(robot))
+        if filter_name in PAPER_ONLY_FILTERS:
+            raise ValueError(
+                f"filter {filter_name!r} works on the paper's angles only; use it with the paper retargeter"
+            )
+        smooth = None
+        if filter_name != "none":
+            smooth = make_filter(filter_name, **continuous_filter_params(filter_name, p))
+        return KinematicRetargeter(load_robot_model(robot), direction_filter=smooth), make_filter("none")
     if name == "paper":
-        return PaperVectorizer()
+        return PaperVectorizer(), make_filter(filter_name, **p)
     raise ValueError(f"unknown retargeter {name!r}; known: {', '.join(RETARGETERS)}")
 
 

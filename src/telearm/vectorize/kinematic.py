@@ -7,6 +7,12 @@ previous solution, so the angles are signed and continuous (no folds; at a strai
 rotation is free and is held; out of reach: the nearest reachable pose, counted). Channels are the robot's
 joint names (``right.shoulder_pitch``, ...) in degrees; the servo map drives each servo from its joint.
 
+Filtering happens where it is well defined: on the operator's segment directions, before the solve
+(``direction_filter``: any registered filter on the 12 components, then renormalised: on the sphere, for the
+small steps between frames), never on joint angles, which near a singular pose (a straight elbow, the
+shoulder's gimbal) can swing far for a small change of direction, nor on the paper's folded angles. The
+joint angles then go to the servo map as they are (the pipeline's own filter is ``none`` on this path).
+
 Confidence per joint: the joints between the torso and the elbow (``ArmChain.n_upper``) set the upper arm's
 direction alone, so they carry the upper arm's confidence; the rest also need the forearm (the lower of the
 two). A joint whose segments are unconfident is NaN with confidence 0, so its servo holds. While only the
@@ -27,25 +33,32 @@ import numpy as np
 from numpy.typing import NDArray
 
 from telearm.angles import Angles, AngleSequence
+from telearm.filters.base import Filter
 from telearm.kinematics import ArmChain, RobotModel
-from telearm.pose.arm_pose import ARMS, arm_joints, pose_from_joints
-from telearm.pose.body_frame import FRAME_JOINTS, body_frame
+from telearm.pose.arm_pose import ARMS, SEGMENTS, arm_joints, pose_from_joints
+from telearm.pose.body_frame import FRAME_JOINTS, body_frame, unit
 from telearm.pose.gate import TrackingGate
 from telearm.skeleton import JointSet, Skeleton, SkeletonSequence
 from telearm.vectorize.base import Vectorizer
 
 FloatArray = NDArray[np.float64]
 
-#: Filter parameters the kinematic retargeter's channels need: the ``telearm`` filter's fold is made for the
-#: paper's unsigned 0..180 angles and would reflect a joint angle of -30 degrees to +30 (and every joint angle
-#: that crosses 0 or 180 back into range); on continuous joint angles it is off. Any other filter runs as given.
-JOINT_ANGLE_FILTER_PARAMS: dict[str, dict[str, Any]] = {"telearm": {"fold_angles": False}}
+#: Filter parameters for signed, continuous channels (direction components here, or joint angles): the
+#: ``telearm`` filter's fold is made for the paper's unsigned 0..180 angles and would reflect -0.5 to +0.5 (or a
+#: joint angle of -30 degrees to +30), so it is off. Any other filter runs as given.
+CONTINUOUS_FILTER_PARAMS: dict[str, dict[str, Any]] = {"telearm": {"fold_angles": False}}
+#: Filters made for the paper's angles only: ``paper-lkf``'s minDetect step adds or subtracts ExpM degrees
+#: around a threshold of 27.5 degrees, which means nothing on a direction's components.
+PAPER_ONLY_FILTERS: frozenset[str] = frozenset({"paper-lkf"})
 
 
-def joint_angle_filter_params(filter_name: str, params: Mapping[str, Any]) -> dict[str, Any]:
-    """``params`` with :data:`JOINT_ANGLE_FILTER_PARAMS` filled in where not given explicitly."""
-    return JOINT_ANGLE_FILTER_PARAMS.get(filter_name, {}) | dict(params)
+def continuous_filter_params(filter_name: str, params: Mapping[str, Any]) -> dict[str, Any]:
+    """``params`` with :data:`CONTINUOUS_FILTER_PARAMS` filled in where not given explicitly."""
+    return CONTINUOUS_FILTER_PARAMS.get(filter_name, {}) | dict(params)
 
+
+#: The direction filter's channels: the 12 components of the four segments' directions.
+_DIRECTION_CHANNELS = tuple(f"{seg}.{c}" for seg in SEGMENTS for c in "xyz")
 
 _ARM_INPUTS = (
     "ShoulderRight", "ElbowRight", "WristRight", "HandRight", "ShoulderLeft", "ElbowLeft", "WristLeft", "HandLeft",
@@ -65,8 +78,15 @@ class KinematicRetargeter(Vectorizer):
 
     stateful = True
 
-    def __init__(self, model: RobotModel, gate: TrackingGate | None = None, use_gate: bool = True) -> None:
+    def __init__(
+        self,
+        model: RobotModel,
+        gate: TrackingGate | None = None,
+        use_gate: bool = True,
+        direction_filter: Filter | None = None,
+    ) -> None:
         self.model = model
+        self.direction_filter = direction_filter
         self.arms: list[tuple[str, ArmChain]] = [(side, model.arms[side]) for side in ARMS if side in model.arms]
         if not self.arms:
             raise ValueError(f"robot {model.name} has no arm chains: the kinematic retargeter needs [arm.*]")
@@ -85,6 +105,8 @@ class KinematicRetargeter(Vectorizer):
 
     def reset(self) -> None:
         self.gate.reset()
+        if self.direction_filter is not None:
+            self.direction_filter.reset()
         self._q: dict[str, FloatArray] = {side: chain.zero.copy() for side, chain in self.arms}
         self._fore: dict[str, FloatArray | None] = {side: None for side, _ in self.arms}
         self.counters = RetargetCounters(
@@ -108,6 +130,11 @@ class KinematicRetargeter(Vectorizer):
 
     # -- one frame -------------------------------------------------------------------------------------
 
+    @property
+    def causal(self) -> bool:
+        """False when the direction filter is an offline smoother (then only ``sequence`` works)."""
+        return self.direction_filter is None or self.direction_filter.causal
+
     def step(
         self, t: float, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
     ) -> tuple[FloatArray, FloatArray]:
@@ -118,19 +145,28 @@ class KinematicRetargeter(Vectorizer):
             conf = self.gate.step(t, pos, conf, joint_set)
         joints, jconf = arm_joints(pos, conf, joint_set)
         pose = pose_from_joints(joints, jconf, body_frame(pos, conf, joint_set))
+        directions = pose.directions
+        if self.direction_filter is not None:
+            flat = np.where(np.repeat(pose.confidence, 3) > 0, directions.reshape(12), np.nan)
+            directions = self.direction_filter.step(t, flat, np.repeat(pose.confidence, 3)).reshape(4, 3)
+        return self._solve(unit(directions), pose.confidence)
+
+    def _solve(self, directions: FloatArray, seg_conf: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """Joint angles and confidences from one frame's segment directions (4, 3) and confidences (4,)."""
         values = np.full(len(self.channels), np.nan)
         out_conf = np.zeros(len(self.channels))
         self.last_unreachable = 0
         for k, (side, chain, iu, if_, cols, n_upper) in enumerate(self._plan):
             self._unreachable_arms[k] = False
-            cu, cf = float(pose.confidence[iu]), float(pose.confidence[if_])
-            if cu <= 0.0:
+            cu, cf = float(seg_conf[iu]), float(seg_conf[if_])
+            if cu <= 0.0 or not np.isfinite(directions[iu]).all():
                 continue
-            up = pose.directions[iu]
-            if cf > 0.0:
-                fore = pose.directions[if_]
+            up = directions[iu]
+            if cf > 0.0 and np.isfinite(directions[if_]).all():
+                fore = directions[if_]
                 self._fore[side] = fore
             else:
+                cf = 0.0
                 last = self._fore[side]
                 fore = last if last is not None else up
             res = chain.solve(up, fore, self._q[side])
@@ -141,11 +177,9 @@ class KinematicRetargeter(Vectorizer):
                 self.counters.unreachable[side] += 1
                 self.last_unreachable += 1
                 self._unreachable_arms[k] = True
-            deg = np.degrees(q)
-            c = np.full(len(deg), min(cu, cf))
+            c = np.full(len(q), min(cu, cf))
             c[:n_upper] = cu
-            v = np.where(c > 0, deg, np.nan)
-            values[cols] = v
+            values[cols] = np.where(c > 0, np.degrees(q), np.nan)
             out_conf[cols] = c
         return values, out_conf
 
@@ -154,17 +188,30 @@ class KinematicRetargeter(Vectorizer):
         return Angles(skeleton.timestamp, values, conf, self.channels)
 
     def sequence(self, seq: SkeletonSequence) -> AngleSequence:
-        """A whole recording from a fresh state (the same numbers as ``frame`` on each frame in turn)."""
+        """A whole recording from a fresh state: the same numbers as ``frame`` on each frame in turn (the gate
+        and the solver step through time; the pose is computed for all frames at once; an offline smoother as
+        the direction filter works here, on the whole recording)."""
         self.reset()
-        values = np.empty((len(seq), len(self.channels)))
+        n = len(seq)
+        conf_in = seq.confidence
+        rejected = np.zeros(n, dtype=np.int64)
+        if self.use_gate:
+            gated, rejected = self.gate.run(seq)
+            conf_in = gated.confidence
+        joints, jconf = arm_joints(seq.positions, conf_in, seq.joint_set)
+        pose = pose_from_joints(joints, jconf, body_frame(seq.positions, conf_in, seq.joint_set))
+        directions = pose.directions
+        if self.direction_filter is not None:
+            c12 = np.repeat(pose.confidence, 3, axis=1)
+            flat = np.where(c12 > 0, directions.reshape(n, 12), np.nan)
+            smooth = self.direction_filter.run(AngleSequence(seq.timestamps, flat, c12, _DIRECTION_CHANNELS))
+            directions = smooth.values.reshape(n, 4, 3)
+        directions = unit(directions)
+        values = np.empty((n, len(self.channels)))
         conf = np.empty_like(values)
-        rejected = np.zeros(len(seq), dtype=np.int64)
-        unreachable = np.zeros((len(seq), len(self.arms)), dtype=np.int64)
-        for i in range(len(seq)):
-            values[i], conf[i] = self.step(
-                float(seq.timestamps[i]), seq.positions[i], seq.confidence[i], seq.joint_set
-            )
-            rejected[i] = self.gate.last_rejected
+        unreachable = np.zeros((n, len(self.arms)), dtype=np.int64)
+        for i in range(n):
+            values[i], conf[i] = self._solve(directions[i], pose.confidence[i])
             unreachable[i] = self._unreachable_arms
         self._rejected_pf, self._unreachable_pf = rejected, unreachable
         return AngleSequence(seq.timestamps, values, conf, self.channels)
@@ -185,4 +232,3 @@ class KinematicRetargeter(Vectorizer):
         values = np.stack([o[0] for o in out]).reshape(*lead, len(self.channels))
         conf = np.stack([o[1] for o in out]).reshape(*lead, len(self.channels))
         return values, conf
-
