@@ -40,7 +40,8 @@ def test_demo_runs_end_to_end_and_its_summary_is_sane(tmp_path: Path, capsys: py
 
 def test_angles_writes_one_row_per_frame(tmp_path: Path) -> None:
     out = tmp_path / "out.csv"
-    assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(out), "--filter", "none"]) == 0
+    paper = ["--retarget", "paper"]
+    assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(out), "--filter", "none", *paper]) == 0
     rows = list(csv.DictReader(out.open()))
     assert len(rows) == 197
     assert float(rows[0]["raw.right.alpha"]) == pytest.approx(float(rows[0]["filtered.right.alpha"]))
@@ -57,7 +58,7 @@ def test_run_replays_to_a_serial_port(tmp_path: Path, capsys: pytest.CaptureFixt
 
 def test_filter_parameters_from_the_command_line(tmp_path: Path) -> None:
     a, b = tmp_path / "a.csv", tmp_path / "b.csv"
-    lkf = ["--filter", "paper-lkf"]
+    lkf = ["--filter", "paper-lkf", "--retarget", "paper"]
     assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(a), *lkf]) == 0
     extra = ["--param", "ExpM=5", "--param", "window=3"]
     assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(b), *lkf, *extra]) == 0

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 import pytest
@@ -43,13 +44,18 @@ def test_steady_state_false_reaches_the_filter() -> None:
     )
     spec = spec_from_args(ns)
     assert spec.params == {"steady_state": False, "gate": None}
-    pipe = build_pipeline(spec)
+    pipe = build_pipeline(spec)  # the kinematic retargeter: the filter smooths the segment directions
+    smooth = pipe.vectorizer.direction_filter  # type: ignore[attr-defined]
+    assert smooth.steady_state is False and smooth.gate is None and smooth.fold_angles is False
+    assert pipe.filter.name == "none"
+    pipe = build_pipeline(dataclasses.replace(spec, retarget="paper"))  # the paper's VA: after it, folded
     assert pipe.filter.steady_state is False and pipe.filter.gate is None  # type: ignore[attr-defined]
+    assert pipe.filter.fold_angles is True  # type: ignore[attr-defined]
 
 
 def test_the_spec_defaults_to_the_default_filter_and_no_joint_stage() -> None:
     spec = spec_from_args(argparse.Namespace())
-    assert spec == PipelineSpec(filter="telearm", joint_filter="none")
+    assert spec == PipelineSpec(filter="telearm", joint_filter="none", retarget="kinematic")
     only_joints = spec_from_args(argparse.Namespace(joint_filter="holt"))
     assert (only_joints.filter, only_joints.joint_filter) == ("none", "holt")
 
