@@ -9,15 +9,15 @@ import numpy as np
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pose"))
-from pose_skeletons import person, rot  # noqa: E402
+from pose_skeletons import person, rot
 
-from telearm.filters import make_filter  # noqa: E402
-from telearm.kinematics import load_robot_model  # noqa: E402
-from telearm.pipeline import HOLDING, TRACKING, Pipeline  # noqa: E402
-from telearm.servo import load_robot  # noqa: E402
-from telearm.skeleton import CANONICAL, Skeleton, SkeletonSequence  # noqa: E402
-from telearm.vectorize import make_retargeter  # noqa: E402
-from telearm.vectorize.kinematic import KinematicRetargeter  # noqa: E402
+from telearm.filters import make_filter
+from telearm.kinematics import load_robot_model
+from telearm.pipeline import HOLDING, TRACKING, Pipeline
+from telearm.servo import load_robot
+from telearm.skeleton import CANONICAL, Skeleton, SkeletonSequence
+from telearm.vectorize import make_retargeter
+from telearm.vectorize.kinematic import KinematicRetargeter
 
 ROOT = Path(__file__).resolve().parents[2]
 ROBOT = load_robot(ROOT / "robots" / "telebot.toml")
@@ -125,7 +125,7 @@ def test_out_of_reach_is_the_nearest_pose_and_counted() -> None:
     # The forearm folded back up along the upper arm: Telebot's elbow bends 90 degrees at most.
     pos, conf = person(fore_r=(0, 1, -0.1))
     va = KinematicRetargeter(MODEL)
-    values, c = va.step(0.0, pos, conf, CANONICAL)
+    values, _ = va.step(0.0, pos, conf, CANONICAL)
     assert va.last_unreachable == 1 and va.counters.unreachable == {"right": 1, "left": 0}
     fore = _fk(values)[1]
     assert np.all(np.isfinite(values)) and np.dot(fore, _u((0, 1, -0.1))) > np.cos(np.radians(100))
