@@ -1,7 +1,8 @@
 """The one-line live status of a running loop, shared by every live command (demo, run, record, replay).
 
 It shows the frame count, frames per second, latency (capture to bytes out where the source knows its
-capture time, else the loop's own per-frame cost), each arm's tracking state and angles, and bytes sent.
+capture time, else the loop's own per-frame cost), each arm's tracking state and angles, the tracking
+failures rejected and the arm-frames out of the robot's reach so far, and bytes sent.
 On a terminal it redraws in place ten times a second; elsewhere (logs, CI) it prints a line a second.
 """
 
@@ -27,12 +28,16 @@ class LiveStatus:
         self._last = 0.0
         self._times: list[float] = []
         self.latency_s: list[float] = []
+        self.rejected = 0  #: arm joints the tracking gate kept from the servos so far
+        self.unreachable = 0  #: arm-frames out of the robot's reach so far
 
     def __call__(self, r: FrameResult, s: LiveSummary) -> None:
         now = time.perf_counter()
         captured = getattr(self.source, "last_capture", float("nan"))
         self.latency_s.append(now - captured if np.isfinite(captured) else (s.cost_s[-1] if s.cost_s else 0.0))
         self._times.append(now)
+        self.rejected += r.rejected
+        self.unreachable += r.unreachable
         if self.quiet:
             return
         if now - self._last < (0.1 if self.tty else 1.0) and s.frames != self.total:
@@ -59,7 +64,8 @@ class LiveStatus:
         of = f"/{self.total}" if self.total else ""
         return (
             f"frame {s.frames:5d}{of}  t={r.timestamp:7.2f}s  {fps:5.1f} fps  latency {lat:5.1f} ms  {state:8s}  "
-            f"{arms[0]}  {arms[1]}  bytes {s.bytes_sent}"
+            f"{arms[0]}  {arms[1]}  rejected {self.rejected}  out of reach {self.unreachable}  "
+            f"bytes {s.bytes_sent}"
         )
 
     def end(self) -> None:

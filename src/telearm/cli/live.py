@@ -53,6 +53,8 @@ class LiveResult:
     held: int
     rested: int
     bad_frames: int
+    rejected: int
+    unreachable: int
     replies: dict[str, int]
     servo_ids: list[int]
     servo_min: list[float]
@@ -120,9 +122,7 @@ def live(
     spec = spec_from_args(args)
     pipe = build_pipeline(spec)
     if not pipe.causal:
-        raise ParameterError(
-            f"filter {spec.filter!r} is an offline smoother; a live run needs a causal filter"
-        )
+        raise ParameterError(f"filter {spec.filter!r} is an offline smoother; a live run needs a causal filter")
     frames: list[FrameResult] = []
     status = LiveStatus(total, frames_in, quiet)
 
@@ -155,6 +155,8 @@ def live(
         held=summary.counters.held,
         rested=summary.counters.rested,
         bad_frames=summary.counters.bad_frames,
+        rejected=summary.counters.rejected,
+        unreachable=summary.counters.unreachable,
         replies=counts,
         servo_ids=[int(i) for i in pipe.map.ids],
         servo_min=[float(v) for v in np.nanmin(sent, axis=0)] if len(sent) else [],
@@ -178,6 +180,7 @@ def print_summary(s: LiveResult, controller: str) -> None:
         f"{100 * s.link_share_at_30fps:.1f}% of the link at 30 frames/s"
     )
     print(f"  safety           clamped {s.clamped}, held {s.held}, rested {s.rested}, bad frames {s.bad_frames}")
+    print(f"  tracking gate    rejected {s.rejected} joints; out of reach {s.unreachable} arm-frames")
     print(f"  replies          {s.replies}")
     for i, lo, hi in zip(s.servo_ids, s.servo_min, s.servo_max, strict=True):
         fin = (s.final_positions or {}).get(str(i))

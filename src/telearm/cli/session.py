@@ -120,7 +120,8 @@ def _session(
     print(
         f"{summary.frames} frames ({summary.tracked_frames} tracked), {summary.bytes_sent} bytes to {name}; "
         + (f"latency median {np.median(lat):.1f} ms, p99 {np.percentile(lat, 99):.1f} ms; " if len(lat) else "")
-        + f"held {summary.counters.held}, rested {summary.counters.rested}, clamped {summary.counters.clamped}"
+        + f"held {summary.counters.held}, rested {summary.counters.rested}, clamped {summary.counters.clamped}, "
+        + f"rejected {summary.counters.rejected}"
         + (", stopped by Ctrl-C" if flag[0] or summary.interrupted else "")
     )
     if stopped:
@@ -134,9 +135,7 @@ def _pipeline(args: argparse.Namespace) -> tuple[PipelineSpec, Pipeline]:
     spec = spec_from_args(args)
     pipe = build_pipeline(spec)
     if not pipe.causal:
-        raise ParameterError(
-            f"filter {spec.filter!r} is an offline smoother; a live run needs a causal filter"
-        )
+        raise ParameterError(f"filter {spec.filter!r} is an offline smoother; a live run needs a causal filter")
     return spec, pipe
 
 

@@ -114,10 +114,10 @@ def parse_arm(file: str, side: str, raw: Any) -> ArmChain:
             segment = j.get("segment")
             if segment not in ("upper", "fore"):
                 raise RobotFileError(
-                    f"{file}: {where}: a joint 'at' a point needs segment = \"upper\" or \"fore\", got {segment!r}"
+                    f'{file}: {where}: a joint \'at\' a point needs segment = "upper" or "fore", got {segment!r}'
                 )
         else:
-            raise RobotFileError(f"{file}: {where}: 'at' must be \"shoulder\", \"elbow\" or [x, y, z], got {at!r}")
+            raise RobotFileError(f'{file}: {where}: \'at\' must be "shoulder", "elbow" or [x, y, z], got {at!r}')
         if "segment" in j and j["segment"] != segment:
             raise RobotFileError(f"{file}: {where}: 'segment' {j['segment']!r} contradicts at = {at!r}")
         if "limits" not in j:
