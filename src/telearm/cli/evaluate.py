@@ -1,4 +1,4 @@
-"""``telearm eval scenario|pair|file|readings|calibrate`` and ``telearm report``.
+"""``telearm eval scenario|pair|file|readings|calibrate|pose`` and ``telearm report``.
 
 Tables go to the terminal, ``--json`` writes the full result for scripts, progress goes to stderr.
 """
@@ -133,6 +133,34 @@ def _cmd_readings(a: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_pose(a: argparse.Namespace) -> int:
+    from telearm.cli.options import DEFAULT_FILTER, robot_path
+    from telearm.evaluation import pose_fidelity as pf
+
+    name = a.filter or DEFAULT_FILTER
+    params = parse_params(a.param)
+    check_filter_params(name, params)
+    robot = robot_path(a.robot)
+    other = [r for r in ("kinematic", "paper") if r != a.retarget]
+    if a.kinect:
+        res = pf.evaluate_pose_pair(a.kinect, a.mocap, robot, [a.retarget, *other], name, params)
+        print(
+            f"{res['sensor']} against {res['mocap']} on {res['robot']}; filter {name}; alignment lag "
+            f"{res['alignment']['lag_frames']:.2f} frames (peak {res['alignment']['peak']:.3f}); one constant "
+            f"rotation between the torso frames (Kinect spine + hips, Vicon pelvis target), fitted by least "
+            f"squares on the raw Kinect segments: {res['torso_rotation_deg']:.1f} deg"
+        )
+        order = [a.retarget, "kinect", *other]
+    else:
+        res = pf.evaluate_pose_mocap_noise(a.mocap, robot, [a.retarget, *other], a.noise, a.seed, name, params)
+        print(f"{res['file']} with the {a.noise} noise model (seed {a.seed}) on {res['robot']}; filter {name}")
+        order = [a.retarget, "noisy", *other]
+    print("angle between the robot's segments (FK of the servo commands sent) and the mocap's, degrees")
+    print(format_table(pf.pose_rows(res, order), (*pf.POSE_KEYS, "flips", "unreachable_arm_frames")))
+    _write_json(a.json, res)
+    return 0
+
+
 def _cmd_report(a: argparse.Namespace) -> int:
     from telearm.evaluation.report import write_report
 
@@ -197,6 +225,23 @@ def register(subparsers: Any) -> None:
     ca.add_argument("what", choices=("noise", "lkf"))
     ca.add_argument("--json", metavar="OUT")
     ca.set_defaults(func=_cmd_calibrate)
+
+    po = sub.add_parser(
+        "pose",
+        help="pose fidelity: the robot's segments (FK of the commands sent) against the mocap's; KERAAL "
+        "(--kinect and --mocap) or DHP19 with the noise model (--mocap alone)",
+    )
+    po.add_argument("--kinect", help="the Kinect recording (KERAAL); without it --mocap is DHP19 + noise")
+    po.add_argument("--mocap", required=True, help="its Vicon file (KERAAL), or a DHP19 .mat")
+    po.add_argument("--robot", default="robots/telebot.toml", help="robot file (default: %(default)s)")
+    po.add_argument("--retarget", default="kinematic", choices=("kinematic", "paper"), help="the headline row")
+    po.add_argument("--noise", default="paper", help="noise preset for DHP19 (none, kinect-v1, paper)")
+    po.add_argument("--seed", type=int, default=0)
+    p_f = po.add_argument_group("filter")
+    p_f.add_argument("--filter", default=None, help="filter name (default: telearm, the pipeline's default)")
+    p_f.add_argument("--param", action="append", metavar="K=V", help="filter parameter, repeatable")
+    po.add_argument("--json", metavar="OUT", help="write the full result as JSON")
+    po.set_defaults(func=_cmd_pose)
 
     rp = subparsers.add_parser("report", help="write the HTML evaluation report with figures")
     rp.add_argument("--out", default="report")

@@ -187,8 +187,9 @@ def _rows(
     model: RobotModel,
     retargets: Sequence[str],
     smoothing: Mapping[str, Any],
+    raw_name: str = "kinect",
 ) -> dict[str, Any]:
-    rows: dict[str, Any] = {"kinect": score(raw, truth)}
+    rows: dict[str, Any] = {raw_name: score(raw, truth)}
     for name in retargets:
         d = drive(seq, robot, model, name, **smoothing)
         row = score(d.directions, truth)
@@ -289,7 +290,7 @@ def evaluate_pose_mocap_noise(
     truth = arm_pose(clean.positions, clean.confidence, clean.joint_set).directions
     raw = arm_pose(noisy.positions, noisy.confidence, noisy.joint_set).directions
     r, model = _robot_and_model(robot)
-    rows = _rows(noisy, truth, raw, r, model, retargets, _smoothing(filter_name, params, "none", None))
+    rows = _rows(noisy, truth, raw, r, model, retargets, _smoothing(filter_name, params, "none", None), "noisy")
     return {"kind": "mocap-noise", "file": str(path), "noise": str(noise), "seed": seed, "robot": r.name,
             "frames": len(clean), "filter": filter_name, "rows": rows}  # fmt: skip
 
@@ -335,3 +336,46 @@ def _per_arm_reachable(d: Driven) -> NDArray[np.bool_]:
         if v is not None:
             out[:, k] = np.asarray(v) == 0
     return out
+
+
+# -- tables ---------------------------------------------------------------------------------------------------
+
+#: Columns of the pose tables, in order.
+POSE_KEYS: tuple[str, ...] = ("median_deg", "rms_deg", "p90_deg", "over_30", "n")
+
+
+def row_label(name: str) -> str:
+    """How a row of ``rows`` is named in tables."""
+    return {"kinect": "raw Kinect segments (sensor floor)", "noisy": "raw noisy segments (sensor floor)"}.get(
+        name, f"robot, {name} retargeter"
+    )
+
+
+def pose_rows(result: Mapping[str, Any], order: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
+    """Table rows of an ``evaluate_pose_*`` result: per source, pooled then each segment."""
+    rows_in = result["rows"]
+    names = list(order) if order else list(rows_in)
+    names += [n for n in rows_in if n not in names]
+    out: dict[str, dict[str, Any]] = {}
+    for name in names:
+        row = rows_in[name]
+        extra = {k: row[k] for k in ("flips", "unreachable_arm_frames", "rejected_joints") if k in row}
+        out[f"{row_label(name)}: pooled"] = row["pooled"] | extra
+        for seg, m in row["segments"].items():
+            out[f"    {name} {seg}"] = m
+    return out
+
+
+def markdown_table(rows: Mapping[str, Mapping[str, Any]], keys: Sequence[str]) -> str:
+    """A GitHub-markdown table of ``rows`` (one row each) and ``keys`` (one column each)."""
+    keys = [k for k in keys if any(k in r for r in rows.values())]
+
+    def cell(v: Any) -> str:
+        if isinstance(v, float):
+            return "nan" if v != v else f"{v:.2f}"
+        return str(v)
+
+    lines = ["| | " + " | ".join(keys) + " |", "| --- " * (len(keys) + 1) + "|"]
+    for name, r in rows.items():
+        lines.append("| " + name.strip() + " | " + " | ".join(cell(r.get(k, "")) for k in keys) + " |")
+    return "\n".join(lines)
