@@ -42,6 +42,7 @@ from scipy.spatial.transform import Rotation
 
 from telearm.angles import PAPER_CHANNELS, AngleSequence
 from telearm.evaluation.metrics import jitter_residual, lag_xcorr, metrics
+from telearm.evaluation.mocap_check import warn_arm_findings
 from telearm.evaluation.noise import KinectNoise, preset
 from telearm.evaluation.smoothing import smoothed
 from telearm.skeleton import CANONICAL, CANONICAL_JOINTS, SkeletonSequence, to_canonical
@@ -169,7 +170,9 @@ def vicon_joint_skeleton(
             q2 = orientations[:, vicon.joint_set.names.index(f"{side}{second}")]
             centre, residuals[f"{joint}{side}"] = functional_centre(p1, _rotations(q1), p2, _rotations(q2))
             joints[f"{joint}{side}"] = (centre, np.minimum(c1, c2))
-    return _skeleton(vicon, joints, "functional joint centres"), residuals
+    skeleton = _skeleton(vicon, joints, "functional joint centres")
+    warn_arm_findings(skeleton, residuals)  # swapped targets (mocap_check): a warning that names them
+    return skeleton, residuals
 
 
 def _angles_and_ratios(
