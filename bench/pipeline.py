@@ -51,6 +51,27 @@ def per_frame_cost(filter_name: str, repeat: int) -> dict[str, float]:
     return {"frames": len(us), "median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99))}
 
 
+def retarget_cost(repeat: int) -> dict[str, dict[str, float]]:
+    """The default pipeline (``telearm`` filter) with each retargeter, interleaved pass by pass in one run so
+    the machine's load hits both alike: median and p99 of process() per frame, and their ratio."""
+    frames = list(read_skeletons(DEMO_RECORDING))
+    pipes = {r: build_pipeline(PipelineSpec(robot=str(ROBOT), retarget=r)) for r in ("paper", "kinematic")}
+    cost: dict[str, list[float]] = {r: [] for r in pipes}
+    for _ in range(repeat):
+        for r, pipe in pipes.items():
+            pipe.reset()
+            for sk in frames:
+                t0 = time.perf_counter()
+                pipe.process(sk)
+                cost[r].append(time.perf_counter() - t0)
+    out = {}
+    for r, c in cost.items():
+        us = np.array(c) * 1e6
+        out[r] = {"frames": len(us), "median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99))}
+    out["ratio"] = {k: out["kinematic"][k] / out["paper"][k] for k in ("median_us", "p99_us")}
+    return out
+
+
 def longest_msr() -> Path | None:
     if not MSR.is_dir():
         return None
@@ -100,6 +121,14 @@ def main_bench() -> None:
         r = per_frame_cost(name, args.repeat)
         results["per_frame"][name] = r  # type: ignore[index]
         print(f"  {name:12s} {r['frames']:7d} {r['median_us']:10.1f} {r['p99_us']:8.1f}")
+
+    print("per-frame cost by retargeter, default filter (telearm), side by side in one run")
+    rc = retarget_cost(args.repeat)
+    results["retarget"] = rc
+    for name in ("paper", "kinematic"):
+        r = rc[name]
+        print(f"  {name:12s} {r['frames']:7d} {r['median_us']:10.1f} {r['p99_us']:8.1f}")
+    print(f"  kinematic / paper: median x{rc['ratio']['median_us']:.2f}, p99 x{rc['ratio']['p99_us']:.2f}")
 
     path = longest_msr()
     if path is None:
