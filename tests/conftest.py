@@ -2,15 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
 
 ROOT = Path(__file__).resolve().parents[1]
 #: Real recordings by others (../shared/data): on developer machines and in CI, not in a user's clone.
-#: TELEARM_SHARED_DATA points elsewhere (a git worktree sits one level deeper than the clone).
-SHARED_DATA = Path(os.environ.get("TELEARM_SHARED_DATA", ROOT.parent / "shared" / "data"))
+SHARED_DATA = ROOT.parent / "shared" / "data"
 #: Redistributable samples that ship with the project.
 PROJECT_DATA = ROOT / "data"
 

@@ -119,8 +119,11 @@ def write_report(
     parts.append("<h2>DHP19 mocap with the Kinect noise model</h2>")
     say(f"[{len(SCENARIO_NAMES) + 2}/{len(SCENARIO_NAMES) + 4}] DHP19")
     parts.append(_dhp19(shared_data, filter_name, params, noise))
+    parts.append("<h2>Pose fidelity: where the robot's arm points, against motion capture</h2>")
+    say(f"[{len(SCENARIO_NAMES) + 3}/{len(SCENARIO_NAMES) + 4}] pose fidelity")
+    parts.append(_pose(shared_data, noise))
     parts.append("<h2>Real Kinect v1 recordings without ground truth</h2>")
-    say(f"[{len(SCENARIO_NAMES) + 3}/{len(SCENARIO_NAMES) + 4}] Kinect v1 files")
+    say(f"[{len(SCENARIO_NAMES) + 4}/{len(SCENARIO_NAMES) + 4}] Kinect v1 files")
     parts.append(_kinect_v1(shared_data, filter_name, params))
     parts.append(f"<p>Generated in {time.time() - t0:.1f} s by <code>telearm report --out {out}</code>.</p>")
     parts.append("</body></html>")
@@ -182,6 +185,46 @@ def _dhp19(shared: Path | None, filter_name: str, params: Mapping[str, Any] | No
         "(groundtruth.defined_angles). Under heavy noise the lag column means little: a lag is measurable only "
         "where xcorr_peak is high (bench/filters.py uses 0.5).</p>" + _table(rows)
     )
+
+
+def _pose(shared: Path | None, noise: str) -> str:
+    """The robot's segments (FK of the commands sent, default filter) against mocap: KERAAL CTK, DHP19 test
+    files with the noise model, and the mocap as perfect input (evaluation/pose_fidelity.py)."""
+    from telearm.evaluation import pose_fidelity as pf
+
+    robot = ROOT / "robots" / "telebot.toml"
+    kin = sorted(PROJECT_KERAAL.glob("G3-Kinect-*.txt"))
+    vic = sorted(PROJECT_KERAAL.glob("G3-Vicon-*.txt"))
+    keys = (*pf.POSE_KEYS, "flips", "unreachable_arm_frames")
+    parts = [
+        "<p>Angle (degrees) between each of the robot's segments, from forward kinematics of the servo commands "
+        "actually sent (Telebot, default filter), and the mocap's; beside it the raw sensor's own segments (the "
+        "floor a perfect retargeter fed the sensor would reach) and the paper's VA through the same robot.</p>"
+    ]
+    if kin and vic:
+        res = pf.evaluate_pose_pair(kin[0], vic[0], robot)
+        parts.append(
+            f"<h3>KERAAL CTK: Kinect v2 against Vicon</h3><p>One constant rotation between the two torso "
+            f"definitions (Kinect spine and hips, Vicon pelvis target), fitted by least squares on the raw Kinect "
+            f"segments: {res['torso_rotation_deg']:.1f} degrees.</p>"
+        )
+        parts.append(_table(pf.pose_rows(res, ["kinematic", "kinect", "paper"]), keys))
+    folder = shared / "mocap" / "dhp19" if shared else None
+    if folder is not None and folder.is_dir():
+        from telearm.evaluation.groundtruth import DHP19_SPLITS, dhp19_skeleton
+        from telearm.formats import read_dhp19
+
+        for name in DHP19_SPLITS["test"]:
+            res = pf.evaluate_pose_mocap_noise(folder / name, robot, noise=noise)
+            parts.append(f"<h3>DHP19 {html.escape(name)} with the {html.escape(noise)} noise model</h3>")
+            parts.append(_table(pf.pose_rows(res, ["kinematic", "noisy", "paper"]), keys))
+        rows = {}
+        for name in DHP19_SPLITS["test"]:
+            r = pf.evaluate_perfect_input(dhp19_skeleton(read_dhp19(folder / name)), robot)
+            rows[f"{name}, reachable frames"] = r["reachable"]["pooled"] | {"flips": r["flips"]}
+        parts.append("<h3>The mocap as perfect input (kinematic, no filter)</h3>")
+        parts.append(_table(rows, (*pf.POSE_KEYS, "flips")))
+    return "\n".join(parts)
 
 
 def _kinect_v1(shared: Path | None, filter_name: str, params: Mapping[str, Any] | None) -> str:
