@@ -11,6 +11,7 @@ NaN. Column names in CSV files are ``<prefix>.<arm>.<upper|fore>.<x|y|z>`` (:fun
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,3 +107,100 @@ def arm_pose(positions: FloatArray, confidence: FloatArray, joint_set: JointSet)
     c = np.asarray(confidence, dtype=np.float64)
     joints, jconf = arm_joints(p, c, joint_set)
     return pose_from_joints(joints, jconf, body_frame(p, c, joint_set))
+
+
+# -- one frame, on floats ---------------------------------------------------------------------------------------
+# The live loop's path: the same arithmetic as arm_pose() (body frame: y the spine, x the hip line made orthogonal
+# to it, the shoulders as fallback), on Python floats. On one frame numpy's per-call cost is most of the work.
+
+_FRAME_NAMES = ("SpineBase", "SpineShoulder", "HipLeft", "HipRight", "ShoulderLeft", "ShoulderRight")
+
+
+@dataclass(frozen=True)
+class _FramePlan:
+    gather: NDArray[np.intp]  # 6 frame joints, then the 6 arm joints (column 0 where absent)
+    present: tuple[bool, ...]
+
+
+_FRAME_PLANS: dict[JointSet, _FramePlan] = {}
+
+
+def _frame_plan(joint_set: JointSet) -> _FramePlan:
+    plan = _FRAME_PLANS.get(joint_set)
+    if plan is None:
+        cols = [joint_set.index(n) if joint_set.has(n) else None for n in _FRAME_NAMES]
+        cols += arm_joint_columns(joint_set)
+        plan = _FramePlan(np.array([c or 0 for c in cols], dtype=np.intp), tuple(c is not None for c in cols))
+        _FRAME_PLANS[joint_set] = plan
+    return plan
+
+
+def _sub(a: list[float], b: list[float]) -> list[float]:
+    return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+
+
+def _dot(a: list[float], b: list[float]) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+def _unit(v: list[float]) -> list[float] | None:
+    n = math.sqrt(_dot(v, v))
+    return None if not n > 1e-9 or not math.isfinite(n) else [v[0] / n, v[1] / n, v[2] / n]
+
+
+def arm_pose_frame(positions: FloatArray, confidence: FloatArray, joint_set: JointSet) -> ArmPose:
+    """:func:`arm_pose` of one frame ``(J, 3)``, computed on floats (the live path)."""
+    plan = _frame_plan(joint_set)
+    rows = np.asarray(positions, dtype=np.float64)[plan.gather].tolist()
+    cs = np.asarray(confidence, dtype=np.float64)[plan.gather].tolist()
+    ok = [
+        plan.present[k] and cs[k] > 0.0 and all(math.isfinite(v) for v in r) and any(v != 0.0 for v in r)
+        for k, r in enumerate(rows)
+    ]
+    c = [cs[k] if ok[k] else 0.0 for k in range(12)]
+    base, top, hl, hr, sl, sr = rows[:6]
+    frame_conf = 0.0
+    axes = None
+    if ok[0] and ok[1]:
+        up: list[float] | None = _sub(top, base)
+        up_conf = min(c[0], c[1])
+    elif ok[2] and ok[3] and ok[4] and ok[5]:
+        up = [0.5 * (sl[i] + sr[i]) - 0.5 * (hl[i] + hr[i]) for i in range(3)]
+        up_conf = min(c[2], c[3], c[4], c[5])
+    else:
+        up, up_conf = None, 0.0
+    if ok[2] and ok[3]:
+        hint: list[float] | None = _sub(hr, hl)
+        x_conf = min(c[2], c[3])
+    elif ok[4] and ok[5]:
+        hint = _sub(sr, sl)
+        x_conf = min(c[4], c[5])
+    else:
+        hint, x_conf = None, 0.0
+    if up is not None and hint is not None:
+        y = _unit(up)
+        if y is not None:
+            d = _dot(hint, y)
+            x = _unit([hint[0] - d * y[0], hint[1] - d * y[1], hint[2] - d * y[2]])
+            if x is not None:
+                z = [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]]
+                axes = (x, y, z)
+                frame_conf = min(up_conf, x_conf)
+    dirs = np.full((4, 3), np.nan)
+    conf = np.zeros(4)
+    lengths = np.full(4, np.nan)
+    if axes is None or frame_conf <= 0.0:
+        return ArmPose(dirs, conf, lengths)
+    x, y, z = axes
+    for s, (a, b) in enumerate(zip(SEG_START.tolist(), SEG_END.tolist(), strict=True)):
+        ia, ib = 6 + a, 6 + b
+        if not (ok[ia] and ok[ib]):
+            continue
+        v = _sub(rows[ib], rows[ia])
+        u = _unit([_dot(x, v), _dot(y, v), _dot(z, v)])
+        if u is None:
+            continue
+        dirs[s] = u
+        conf[s] = min(c[ia], c[ib], frame_conf)
+        lengths[s] = math.sqrt(_dot(v, v))
+    return ArmPose(dirs, conf, lengths)

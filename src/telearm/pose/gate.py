@@ -30,7 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from telearm.pose.arm_pose import arm_joint_columns
-from telearm.skeleton import JointSet, SkeletonSequence, usable
+from telearm.skeleton import JointSet, SkeletonSequence
 
 FloatArray = NDArray[np.float64]
 
@@ -79,7 +79,7 @@ class TrackingGate:
     def reset(self) -> None:
         self.reference = [math.nan] * len(LENGTHS)  #: learned lengths (m), NaN until warmed up
         self._first: list[list[float]] = [[] for _ in LENGTHS]
-        self._last = np.full((6, 3), np.nan)  # last accepted position per arm joint
+        self._last: list[list[float] | None] = [None] * 6  # last accepted position per arm joint
         self._last_t = [-math.inf] * 6
         self.counters = GateCounters()
         self.last_rejected = 0  #: joints rejected in the last frame
@@ -87,44 +87,48 @@ class TrackingGate:
     # -- one frame -------------------------------------------------------------------------------------
 
     def step(self, t: float, positions: FloatArray, confidence: FloatArray, joint_set: JointSet) -> FloatArray:
-        """The frame's confidences ``(J,)`` with rejected arm joints set to 0 (a new array)."""
-        cols = _columns(joint_set)
+        """The frame's confidences ``(J,)`` with rejected arm joints set to 0 (a new array). ``t`` NaN: no
+        speed test (no time known). Scalar work on six joints: plain floats beat numpy's per-call cost."""
+        plan = _plan(joint_set)
         conf = np.array(confidence, dtype=np.float64)
         pos = np.asarray(positions, dtype=np.float64)
-        present = [c is not None and bool(usable(pos[c], conf[c])) for c in cols]
-        p = [pos[c] if ok and c is not None else None for c, ok in zip(cols, present, strict=True)]
+        rows = pos[plan.gather].tolist()
+        cs = conf[plan.gather].tolist()
+        p: list[list[float] | None] = [None] * 6
+        for k in range(6):
+            if plan.present[k] and _usable(rows[k], cs[k]):
+                p[k] = rows[k]
+        spine = rows[6] if plan.present[6] and _usable(rows[6], cs[6]) else None
         reject = [False] * 6
         by_speed = [False] * 6
         for k in range(6):
-            pk = p[k]
-            if pk is None or not math.isfinite(self._last_t[k]):
+            pk, last = p[k], self._last[k]
+            if pk is None or last is None or not math.isfinite(self._last_t[k]):
                 continue
-            dist = float(np.linalg.norm(pk - self._last[k]))
-            if dist > self.max_speed[k] * max(t - self._last_t[k], 0.0) + self.slack:
+            if math.dist(pk, last) > self.max_speed[k] * max(t - self._last_t[k], 0.0) + self.slack:
                 reject[k] = by_speed[k] = True
         lengths = self._lengths(p, reject)
         bad = [self._broken(i, v) for i, v in enumerate(lengths)]
-        by_length = self._blame(bad, p, reject, pos, conf, joint_set)
-        for k in range(6):
-            if by_length[k]:
-                reject[k] = True
+        by_length = self._blame(bad, p, reject, spine)
         n = 0
-        for k, c in enumerate(cols):
-            if reject[k] and c is not None:
-                conf[c] = 0.0
+        cols = plan.gather.tolist()
+        for k in range(6):
+            if (reject[k] or by_length[k]) and plan.present[k]:
+                conf[cols[k]] = 0.0
                 n += 1
                 self.counters.per_joint[_JOINTS[k]] += 1
                 if by_speed[k]:
                     self.counters.rejected_speed += 1
                 else:
                     self.counters.rejected_length += 1
-            elif p[k] is not None:
+                cs[k] = 0.0
+            elif p[k] is not None and t == t:  # NaN time: nothing to compare the next frame with
                 self._last[k] = p[k]
                 self._last_t[k] = t
         self.counters.rejected += n
         self.counters.rejected_frames += int(n > 0)
         self.last_rejected = n
-        self._learn(lengths, bad, [c is not None and conf[c] >= 1.0 for c in cols])
+        self._learn(lengths, bad, [plan.present[k] and cs[k] >= 1.0 for k in range(6)])
         return conf
 
     def run(self, seq: SkeletonSequence) -> tuple[SkeletonSequence, NDArray[np.int64]]:
@@ -141,13 +145,12 @@ class TrackingGate:
     # -- the parts ----------------------------------------------------------------------------------------
 
     @staticmethod
-    def _lengths(p: list[FloatArray | None], reject: list[bool]) -> list[float]:
-        pairs = ((0, 1), (1, 2), (3, 4), (4, 5), (0, 3))
+    def _lengths(p: list[list[float] | None], reject: list[bool]) -> list[float]:
         out = []
-        for a, b in pairs:
+        for a, b in _PAIRS:
             pa, pb = p[a], p[b]
-            ok = pa is not None and pb is not None and not reject[a] and not reject[b]
-            out.append(float(np.linalg.norm(pb - pa)) if ok else math.nan)  # type: ignore[operator]
+            out.append(math.dist(pa, pb) if pa is not None and pb is not None and not reject[a] and not reject[b]
+                       else math.nan)  # fmt: skip
         return out
 
     def _broken(self, i: int, length: float) -> bool:
@@ -155,17 +158,11 @@ class TrackingGate:
         return math.isfinite(ref) and math.isfinite(length) and abs(length / ref - 1.0) > self.length_tolerance
 
     def _blame(
-        self,
-        bad: list[bool],
-        p: list[FloatArray | None],
-        reject: list[bool],
-        pos: FloatArray,
-        conf: FloatArray,
-        joint_set: JointSet,
+        self, bad: list[bool], p: list[list[float] | None], reject: list[bool], spine: list[float] | None
     ) -> list[bool]:
         out = [False] * 6
         width_bad = bad[4]
-        blamed_shoulders = self._width_blame(p, pos, conf, joint_set) if width_bad else (False, False)
+        blamed_shoulders = self._width_blame(p, spine) if width_bad else (False, False)
         for arm, (s, e, w) in enumerate(((0, 1, 2), (3, 4, 5))):
             up, fore = bad[2 * arm], bad[2 * arm + 1]
             if up and fore:
@@ -179,21 +176,17 @@ class TrackingGate:
             out[3] = out[3] or blamed_shoulders[1]
         return [o and not r for o, r in zip(out, reject, strict=True)]
 
-    def _width_blame(
-        self, p: list[FloatArray | None], pos: FloatArray, conf: FloatArray, joint_set: JointSet
-    ) -> tuple[bool, bool]:
+    def _width_blame(self, p: list[list[float] | None], spine: list[float] | None) -> tuple[bool, bool]:
         """Which shoulder a broken width blames: the one farther from half the width around SpineShoulder."""
-        if joint_set.has("SpineShoulder"):
-            i = joint_set.index("SpineShoulder")
-            if bool(usable(pos[i], conf[i])):
-                half = 0.5 * self.reference[4]
-                err = [abs(float(np.linalg.norm(q - pos[i])) - half) for q in (p[0], p[3])]  # type: ignore[operator]
-                return (err[0] >= err[1], err[1] > err[0])
+        right, left = p[0], p[3]
+        if spine is not None and right is not None and left is not None:
+            half = 0.5 * self.reference[4]
+            err_r, err_l = abs(math.dist(right, spine) - half), abs(math.dist(left, spine) - half)
+            return (err_r >= err_l, err_l > err_r)
         return (True, True)
 
     def _learn(self, lengths: list[float], bad: list[bool], confident: list[bool]) -> None:
-        ends = ((0, 1), (1, 2), (3, 4), (4, 5), (0, 3))
-        for i, (a, b) in enumerate(ends):
+        for i, (a, b) in enumerate(_PAIRS):
             v = lengths[i]
             if not (math.isfinite(v) and v > 0 and confident[a] and confident[b]) or bad[i]:
                 continue
@@ -206,11 +199,31 @@ class TrackingGate:
                     self.reference[i] = float(np.median(first))
 
 
-_COLUMNS: dict[JointSet, list[int | None]] = {}
+#: Joint pairs of the learned lengths, among the six arm joints (``LENGTHS`` order).
+_PAIRS = ((0, 1), (1, 2), (3, 4), (4, 5), (0, 3))
 
 
-def _columns(joint_set: JointSet) -> list[int | None]:
-    cols = _COLUMNS.get(joint_set)
-    if cols is None:
-        cols = _COLUMNS[joint_set] = arm_joint_columns(joint_set)
-    return cols
+def _usable(p: list[float], c: float) -> bool:
+    """``skeleton.usable`` for one joint, on floats."""
+    return c > 0.0 and all(math.isfinite(v) for v in p) and any(v != 0.0 for v in p)
+
+
+@dataclass(frozen=True)
+class _Plan:
+    gather: NDArray[np.intp]  # the six arm joints and SpineShoulder (column 0 where absent)
+    present: tuple[bool, ...]
+
+
+_PLANS: dict[JointSet, _Plan] = {}
+
+
+def _plan(joint_set: JointSet) -> _Plan:
+    plan = _PLANS.get(joint_set)
+    if plan is None:
+        cols = [
+            *arm_joint_columns(joint_set),
+            joint_set.index("SpineShoulder") if joint_set.has("SpineShoulder") else None,
+        ]
+        plan = _Plan(np.array([c or 0 for c in cols], dtype=np.intp), tuple(c is not None for c in cols))
+        _PLANS[joint_set] = plan
+    return plan

@@ -35,8 +35,8 @@ from numpy.typing import NDArray
 from telearm.angles import Angles, AngleSequence
 from telearm.filters.base import Filter
 from telearm.kinematics import ArmChain, RobotModel
-from telearm.pose.arm_pose import ARMS, SEGMENTS, arm_joints, pose_from_joints
-from telearm.pose.body_frame import FRAME_JOINTS, body_frame, unit
+from telearm.pose.arm_pose import ARMS, SEGMENTS, ArmPose, arm_pose_frame
+from telearm.pose.body_frame import FRAME_JOINTS, unit
 from telearm.pose.gate import TrackingGate
 from telearm.skeleton import JointSet, Skeleton, SkeletonSequence
 from telearm.vectorize.base import Vectorizer
@@ -143,8 +143,7 @@ class KinematicRetargeter(Vectorizer):
         conf = np.asarray(confidence, dtype=np.float64)
         if self.use_gate:
             conf = self.gate.step(t, pos, conf, joint_set)
-        joints, jconf = arm_joints(pos, conf, joint_set)
-        pose = pose_from_joints(joints, jconf, body_frame(pos, conf, joint_set))
+        pose = arm_pose_frame(pos, conf, joint_set)
         directions = pose.directions
         if self.direction_filter is not None:
             flat = np.where(np.repeat(pose.confidence, 3) > 0, directions.reshape(12), np.nan)
@@ -188,9 +187,8 @@ class KinematicRetargeter(Vectorizer):
         return Angles(skeleton.timestamp, values, conf, self.channels)
 
     def sequence(self, seq: SkeletonSequence) -> AngleSequence:
-        """A whole recording from a fresh state: the same numbers as ``frame`` on each frame in turn (the gate
-        and the solver step through time; the pose is computed for all frames at once; an offline smoother as
-        the direction filter works here, on the whole recording)."""
+        """A whole recording from a fresh state: the same numbers as ``frame`` on each frame in turn (the same
+        per-frame arithmetic; an offline smoother as the direction filter works here, on the whole recording)."""
         self.reset()
         n = len(seq)
         conf_in = seq.confidence
@@ -198,8 +196,12 @@ class KinematicRetargeter(Vectorizer):
         if self.use_gate:
             gated, rejected = self.gate.run(seq)
             conf_in = gated.confidence
-        joints, jconf = arm_joints(seq.positions, conf_in, seq.joint_set)
-        pose = pose_from_joints(joints, jconf, body_frame(seq.positions, conf_in, seq.joint_set))
+        frames = [arm_pose_frame(seq.positions[i], conf_in[i], seq.joint_set) for i in range(n)]
+        pose = ArmPose(
+            np.stack([f.directions for f in frames]).reshape(n, 4, 3),
+            np.stack([f.confidence for f in frames]).reshape(n, 4),
+            np.stack([f.lengths for f in frames]).reshape(n, 4),
+        )
         directions = pose.directions
         if self.direction_filter is not None:
             c12 = np.repeat(pose.confidence, 3, axis=1)
