@@ -37,7 +37,7 @@ def unit(v: FloatArray) -> FloatArray:
     """``v / |v|`` on the last axis; NaN where ``|v|`` is (nearly) zero or not finite."""
     n = np.sqrt(np.einsum("...i,...i->...", v, v))[..., None]
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(n > 1e-9, v / n, np.nan)  # type: ignore[no-any-return]
+        return np.where(n > 1e-9, v / n, np.nan)
 
 
 def frame_from_axes(x_hint: FloatArray, up: FloatArray, primary: str = "y") -> FloatArray:
