@@ -36,7 +36,7 @@ def per_frame_cost(filter_name: str, repeat: int) -> dict[str, float]:
     ``holt-joints`` is ``--joint-filter holt``: the SDK's smoothing on the joints, then no angle filter."""
     seq = read_skeletons(DEMO_RECORDING)
     if filter_name == "holt-joints":
-        pipe = build_pipeline(PipelineSpec(robot=str(ROBOT), filter="none", joint_filter="holt"))
+        pipe = build_pipeline(PipelineSpec(robot=str(ROBOT), filter="none", joint_filter="holt", retarget="paper"))
     else:
         pipe = Pipeline(make_vectorizer("paper"), make_filter(filter_name), load_robot(ROBOT))
     frames = list(seq)

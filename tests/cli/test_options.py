@@ -55,7 +55,7 @@ def test_steady_state_false_reaches_the_filter() -> None:
 
 def test_the_spec_defaults_to_the_default_filter_and_no_joint_stage() -> None:
     spec = spec_from_args(argparse.Namespace())
-    assert spec == PipelineSpec(filter="telearm", joint_filter="none", retarget="kinematic")
+    assert spec == PipelineSpec(filter="telearm", joint_filter="none", retarget=None)
     only_joints = spec_from_args(argparse.Namespace(joint_filter="holt"))
     assert (only_joints.filter, only_joints.joint_filter) == ("none", "holt")
 

@@ -20,7 +20,7 @@ from typing import Any
 from telearm.errors import ParameterError, TelearmError
 from telearm.filters import FILTERS, filter_class, make_joint_smoother, smoothing_label
 from telearm.pipeline import Pipeline
-from telearm.servo import load_robot
+from telearm.servo import Robot, load_robot
 from telearm.vectorize import RETARGETERS, make_retargeter
 
 ParamValue = bool | int | float | str | None
@@ -108,7 +108,9 @@ class PipelineSpec:
     params: dict[str, ParamValue] = field(default_factory=dict)
     joint_filter: str = DEFAULT_JOINT_FILTER
     joint_params: dict[str, ParamValue] = field(default_factory=dict)
-    retarget: str = DEFAULT_RETARGET
+    #: ``kinematic`` or ``paper``; None: ``kinematic`` when the robot file describes its arms ([arm.*]), else
+    #: ``paper`` (a robot described by its servos alone has no chain to solve on)
+    retarget: str | None = None
 
     @property
     def label(self) -> str:
@@ -137,7 +139,7 @@ def spec_from_args(args: argparse.Namespace, default_filter: str = DEFAULT_FILTE
         params=params,
         joint_filter=j,
         joint_params=parse_params(getattr(args, "joint_param", None), "--joint-param"),
-        retarget=getattr(args, "retarget", None) or DEFAULT_RETARGET,
+        retarget=getattr(args, "retarget", None),
     )
 
 
@@ -147,14 +149,22 @@ def robot_path(arg: str) -> Path:
     return p if p.exists() or p.is_absolute() else REPO / p
 
 
+def resolve_retarget(retarget: str | None, robot: Robot) -> str:
+    """The retargeter to run: as asked, or (None) the default where the robot has arm chains, else ``paper``."""
+    if retarget is None:
+        return DEFAULT_RETARGET if robot.extra.get("arm") else "paper"
+    if retarget not in RETARGETERS:
+        raise ParameterError(f"unknown retargeter {retarget!r}; known: {', '.join(RETARGETERS)}")
+    return retarget
+
+
 def build_pipeline(spec: PipelineSpec) -> Pipeline:
     """The live/batch pipeline of ``spec``: the retargeter (kinematic or the paper's VA), the chosen filters,
     the robot's servo map."""
     robot = load_robot(robot_path(spec.robot))
-    if spec.retarget not in RETARGETERS:
-        raise ParameterError(f"unknown retargeter {spec.retarget!r}; known: {', '.join(RETARGETERS)}")
+    retarget = resolve_retarget(spec.retarget, robot)
     try:
-        va, angle_filter = make_retargeter(spec.retarget, robot, spec.filter, spec.params)
+        va, angle_filter = make_retargeter(retarget, robot, spec.filter, spec.params)
         joints = (
             make_joint_smoother(spec.joint_filter, **({"joints": va.inputs} | spec.joint_params))
             if spec.joint_filter != "none"
@@ -186,10 +196,11 @@ def add_filter_options(p: argparse.ArgumentParser, default: str = DEFAULT_FILTER
 def add_retarget_option(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--retarget",
-        default=DEFAULT_RETARGET,
+        default=None,
         choices=RETARGETERS,
         help="kinematic: the robot's joint angles that put its arms along the operator's (IK on the robot's "
-        "chains); paper: the paper's VA angles through its map() (default: %(default)s)",
+        "chains); paper: the paper's VA angles through its map() (default: kinematic where the robot file has "
+        "[arm.*] chains, else paper)",
     )
 
 
@@ -214,6 +225,6 @@ def positive_baud(text: str) -> int:
 __all__: Sequence[str] = [
     "DEFAULT_FILTER", "DEFAULT_JOINT_FILTER", "DEFAULT_RETARGET", "DEFAULT_ROBOT", "EVAL_DEFAULT_FILTER",
     "RETARGETERS", "ParamValue", "PipelineSpec", "add_filter_options", "add_pipeline_options",
-    "add_retarget_option", "build_pipeline", "check_filter_params", "parse_params",
-    "parse_value", "positive_baud", "resolve_smoothing", "robot_path", "spec_from_args",
+    "add_retarget_option", "build_pipeline", "check_filter_params", "parse_params", "parse_value",
+    "positive_baud", "resolve_retarget", "resolve_smoothing", "robot_path", "spec_from_args",
 ]  # fmt: skip
