@@ -13,3 +13,6 @@ def test_report_without_shared_data(tmp_path):
         assert f"<h2>{name}</h2>" in page
     assert page.count("Skipped: ../shared/data is absent") == 2
     assert "KERAAL" in page
+    # pose fidelity on the shipped KERAAL take: the robot with each retargeter and the sensor's floor
+    assert "KERAAL CTK: Kinect v2 against Vicon" in page and "fitted by least squares" in page
+    assert "robot, kinematic retargeter: pooled" in page and "robot, paper retargeter: pooled" in page
