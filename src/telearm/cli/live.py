@@ -200,7 +200,7 @@ def plot_frames(frames: list[FrameResult], channels: tuple[str, ...], out: Path,
     fig, axes = plt.subplots(4, 2, figsize=(12, 10), sharex=True)
     for k, ch in enumerate(channels[:8]):
         ax = axes[k % 4][k // 4]
-        ax.plot(t, raw[:, k], color="0.6", lw=0.8, label="raw (VA)")
+        ax.plot(t, raw[:, k], color="0.6", lw=0.8, label="raw")
         ax.plot(t, filt[:, k], color="C3", lw=1.4, label="filtered")
         ax.set_title(f"servo {k + 1}: {ch}", fontsize=9)
         ax.set_ylabel("deg")
