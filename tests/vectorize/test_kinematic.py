@@ -143,3 +143,17 @@ def test_compute_without_timestamps_and_a_bad_frame() -> None:
     bad[:] = np.nan
     values = va.frame(Skeleton(1.0, bad, conf, CANONICAL))
     assert np.isnan(values.values).all() and (values.confidence == 0).all()
+
+
+def test_the_pipeline_live_and_batch_send_the_same_bytes() -> None:
+    from telearm.formats import read_skeletons
+
+    seq = read_skeletons(ROOT / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt")
+    make = lambda: Pipeline(*make_retargeter("kinematic", ROBOT, "telearm"), ROBOT)  # noqa: E731
+    batch = make().run_batch(seq)
+    live = make()
+    frames = [live.process(s) for s in seq]
+    assert [f.data for f in frames] == batch.data
+    assert live.safety.counters.rejected == batch.counters.rejected > 0
+    assert [f.rejected for f in frames] == batch.rejected.tolist()
+    assert [f.unreachable for f in frames] == batch.unreachable.tolist()
