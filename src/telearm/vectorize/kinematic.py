@@ -67,7 +67,7 @@ _ARM_INPUTS = (
 
 @dataclass
 class RetargetCounters:
-    """Frames (per arm) whose pose the robot could not reach, and the gate's rejections."""
+    """Per arm: frames solved, and frames whose pose the robot could not reach (the gate counts its own)."""
 
     unreachable: dict[str, int] = field(default_factory=dict)
     solved: dict[str, int] = field(default_factory=dict)
