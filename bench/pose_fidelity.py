@@ -25,6 +25,7 @@ from telearm.formats import read_dhp19, read_keraal_vicon, read_keraal_vicon_ori
 
 ROOT = Path(__file__).resolve().parents[1]
 ROBOT = ROOT / "robots" / "telebot.toml"
+POPPY = ROOT / "robots" / "poppy_humanoid" / "poppy.toml"
 KERAAL = ROOT / "data" / "keraal"
 KINECT = KERAAL / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
 VICON = KERAAL / "G3-Vicon-CTK-P1T1-Unknown-C-0.txt"
@@ -41,6 +42,8 @@ def run(dhp19: Path = DHP19) -> dict[str, Any]:
     out: dict[str, Any] = {}
     _say("KERAAL CTK")
     out["keraal"] = pf.evaluate_pose_pair(KINECT, VICON, ROBOT)
+    _say("KERAAL CTK on Poppy Humanoid")
+    out["keraal poppy"] = pf.evaluate_pose_pair(KINECT, VICON, POPPY)
     vicon, _ = vicon_joint_skeleton(read_keraal_vicon(VICON), read_keraal_vicon_orientations(VICON))
     perfect = {"KERAAL CTK Vicon": vicon}
     if dhp19.is_dir():
@@ -62,6 +65,10 @@ def run(dhp19: Path = DHP19) -> dict[str, Any]:
             }
     out["perfect"] = rows
     return out
+
+
+def _pooled(rows: dict[str, Any]) -> dict[str, Any]:
+    return {n: r for n, r in rows.items() if n.endswith("pooled")}
 
 
 def markdown(res: dict[str, Any], command: str) -> str:
@@ -87,6 +94,10 @@ def markdown(res: dict[str, Any], command: str) -> str:
         f"hand-height correlation {k['alignment']['peak']:.3f}.",
         "",
         pf.markdown_table(pf.pose_rows(k, ["kinematic", "kinect", "paper"]), KEYS),
+        "",
+        "The same take driving Poppy Humanoid's arms (robots/poppy_humanoid/poppy.toml, pooled rows):",
+        "",
+        pf.markdown_table(_pooled(pf.pose_rows(res["keraal poppy"], ["kinematic", "kinect", "paper"])), KEYS),
         "",
     ]
     dh = [key for key in res if key.startswith("dhp19 ")]
