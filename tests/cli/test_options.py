@@ -92,3 +92,13 @@ def test_a_bug_is_not_swallowed(monkeypatch: pytest.MonkeyPatch) -> None:
     with pytest.raises(ValueError, match="a bug"):
         main(["angles", "--input", str(DEMO_RECORDING), "--out", "x.csv"])
     assert issubclass(ParameterError, TelearmError) and issubclass(ParameterError, ValueError)
+
+
+def test_the_retargeter_defaults_by_robot_and_filter(tmp_path: Path) -> None:
+    assert build_pipeline(PipelineSpec()).vectorizer.stateful  # Telebot has arm chains: kinematic
+    assert build_pipeline(PipelineSpec(filter="paper-lkf")).vectorizer.channels[0] == "right.alpha"  # the paper's
+    servos_only = tmp_path / "bot.toml"
+    servos_only.write_text('[[servo]]\nid = 1\nangle = "right.alpha"\n')
+    assert build_pipeline(PipelineSpec(robot=str(servos_only))).vectorizer.channels[0] == "right.alpha"
+    with pytest.raises(ParameterError, match="paper's angles only"):
+        build_pipeline(PipelineSpec(filter="paper-lkf", retarget="kinematic"))

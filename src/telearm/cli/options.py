@@ -149,9 +149,14 @@ def robot_path(arg: str) -> Path:
     return p if p.exists() or p.is_absolute() else REPO / p
 
 
-def resolve_retarget(retarget: str | None, robot: Robot) -> str:
-    """The retargeter to run: as asked, or (None) the default where the robot has arm chains, else ``paper``."""
+def resolve_retarget(retarget: str | None, robot: Robot, filter_name: str = DEFAULT_FILTER) -> str:
+    """The retargeter to run: as asked, or (None) the default where the robot has arm chains, else ``paper``;
+    ``--filter paper-lkf`` alone is the paper's pipeline, so it picks ``paper`` too."""
     if retarget is None:
+        from telearm.vectorize.kinematic import PAPER_ONLY_FILTERS
+
+        if filter_name in PAPER_ONLY_FILTERS:
+            return "paper"
         return DEFAULT_RETARGET if robot.extra.get("arm") else "paper"
     if retarget not in RETARGETERS:
         raise ParameterError(f"unknown retargeter {retarget!r}; known: {', '.join(RETARGETERS)}")
@@ -162,7 +167,7 @@ def build_pipeline(spec: PipelineSpec) -> Pipeline:
     """The live/batch pipeline of ``spec``: the retargeter (kinematic or the paper's VA), the chosen filters,
     the robot's servo map."""
     robot = load_robot(robot_path(spec.robot))
-    retarget = resolve_retarget(spec.retarget, robot)
+    retarget = resolve_retarget(spec.retarget, robot, spec.filter)
     try:
         va, angle_filter = make_retargeter(retarget, robot, spec.filter, spec.params)
         joints = (
