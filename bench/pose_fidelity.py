@@ -81,7 +81,8 @@ def markdown(res: dict[str, Any], command: str) -> str:
         "The angle, in degrees, between each segment of the robot (Telebot; forward kinematics of the servo "
         "commands the pipeline actually sent) and the same segment of the motion capture, pooled over both "
         "arms' upper arm and forearm and per segment; `over_30` is the share of frames over 30 degrees; `flips` "
-        "counts frames where the robot's segment jumped over 30 degrees while the operator's moved under 5. "
+        "counts frames where the robot's segment jumped over 30 degrees while the operator's moved under 5 (for "
+        "the sensor's row: where its own segment did). "
         "Default pipeline: the kinematic retargeter with the `telearm` filter on the operator's segment "
         "directions. Beside it the raw sensor's own segments (what a perfect retargeter fed the sensor would "
         "score) and the paper's VA with the `telearm` filter, through the same robot.",

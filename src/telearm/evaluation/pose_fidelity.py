@@ -189,7 +189,7 @@ def _rows(
     smoothing: Mapping[str, Any],
     raw_name: str = "kinect",
 ) -> dict[str, Any]:
-    rows: dict[str, Any] = {raw_name: score(raw, truth)}
+    rows: dict[str, Any] = {raw_name: score(raw, truth) | {"flips": int(flips(raw, truth).sum())}}
     for name in retargets:
         d = drive(seq, robot, model, name, **smoothing)
         row = score(d.directions, truth)
