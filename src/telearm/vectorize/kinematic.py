@@ -144,24 +144,26 @@ class KinematicRetargeter(Vectorizer):
         if self.use_gate:
             conf = self.gate.step(t, pos, conf, joint_set)
         pose = arm_pose_frame(pos, conf, joint_set)
-        directions = pose.directions
+        directions = pose.directions  # NaN where unconfident already
         if self.direction_filter is not None:
-            flat = np.where(np.repeat(pose.confidence, 3) > 0, directions.reshape(12), np.nan)
-            directions = self.direction_filter.step(t, flat, np.repeat(pose.confidence, 3)).reshape(4, 3)
-        return self._solve(unit(directions), pose.confidence)
+            c12 = np.repeat(pose.confidence, 3)
+            directions = unit(self.direction_filter.step(t, directions.reshape(12), c12).reshape(4, 3))
+        return self._solve(directions, pose.confidence)
 
     def _solve(self, directions: FloatArray, seg_conf: FloatArray) -> tuple[FloatArray, FloatArray]:
         """Joint angles and confidences from one frame's segment directions (4, 3) and confidences (4,)."""
         values = np.full(len(self.channels), np.nan)
         out_conf = np.zeros(len(self.channels))
         self.last_unreachable = 0
+        finite = np.isfinite(directions).all(axis=-1).tolist()
+        confs = seg_conf.tolist()
         for k, (side, chain, iu, if_, cols, n_upper) in enumerate(self._plan):
             self._unreachable_arms[k] = False
-            cu, cf = float(seg_conf[iu]), float(seg_conf[if_])
-            if cu <= 0.0 or not np.isfinite(directions[iu]).all():
+            cu, cf = confs[iu], confs[if_]
+            if cu <= 0.0 or not finite[iu]:
                 continue
             up = directions[iu]
-            if cf > 0.0 and np.isfinite(directions[if_]).all():
+            if cf > 0.0 and finite[if_]:
                 fore = directions[if_]
                 self._fore[side] = fore
             else:
@@ -205,10 +207,9 @@ class KinematicRetargeter(Vectorizer):
         directions = pose.directions
         if self.direction_filter is not None:
             c12 = np.repeat(pose.confidence, 3, axis=1)
-            flat = np.where(c12 > 0, directions.reshape(n, 12), np.nan)
+            flat = directions.reshape(n, 12)
             smooth = self.direction_filter.run(AngleSequence(seq.timestamps, flat, c12, _DIRECTION_CHANNELS))
-            directions = smooth.values.reshape(n, 4, 3)
-        directions = unit(directions)
+            directions = np.stack([unit(v.reshape(4, 3)) for v in smooth.values])
         values = np.empty((n, len(self.channels)))
         conf = np.empty_like(values)
         unreachable = np.zeros((n, len(self.arms)), dtype=np.int64)
