@@ -157,3 +157,25 @@ def test_the_pipeline_live_and_batch_send_the_same_bytes() -> None:
     assert live.safety.counters.rejected == batch.counters.rejected > 0
     assert [f.rejected for f in frames] == batch.rejected.tolist()
     assert [f.unreachable for f in frames] == batch.unreachable.tolist()
+
+
+def test_hostile_frames_never_crash_the_loop_nor_leave_the_limits() -> None:
+    from telearm.skeleton import KINECT_V2
+
+    pipe = Pipeline(*make_retargeter("kinematic", ROBOT, "telearm"), ROBOT)
+    rng = np.random.default_rng(1)
+    for i in range(200):
+        pos = rng.normal(size=(25, 3))
+        kind = i % 5
+        if kind == 1:
+            pos[rng.integers(0, 25, 5)] = np.inf
+        elif kind == 2:
+            pos *= 1e300
+        elif kind == 3:
+            pos[:] = 0.0
+        elif kind == 4:
+            pos[rng.integers(0, 25, 3)] = np.nan
+        r = pipe.process(Skeleton(i / 30.0, pos, rng.choice([0.0, 0.5, 1.0], size=25), KINECT_V2))
+        sent = np.isfinite(r.servo)
+        assert np.all(r.servo[sent] >= pipe.map.lower[sent]) and np.all(r.servo[sent] <= pipe.map.upper[sent])
+    assert pipe.safety.counters.rejected > 0
