@@ -155,8 +155,8 @@ class KinematicRetargeter(Vectorizer):
         values = np.full(len(self.channels), np.nan)
         out_conf = np.zeros(len(self.channels))
         self.last_unreachable = 0
-        finite = np.isfinite(directions).all(axis=-1).tolist()
-        confs = seg_conf.tolist()
+        finite = [bool(v) for v in np.isfinite(directions).all(axis=-1)]
+        confs: list[float] = seg_conf.tolist()
         for k, (side, chain, iu, if_, cols, n_upper) in enumerate(self._plan):
             self._unreachable_arms[k] = False
             cu, cf = confs[iu], confs[if_]
