@@ -155,7 +155,7 @@ class KinematicRetargeter(Vectorizer):
         values = np.full(len(self.channels), np.nan)
         out_conf = np.zeros(len(self.channels))
         self.last_unreachable = 0
-        finite = [bool(v) for v in np.isfinite(directions).all(axis=-1)]
+        finite: list[bool] = np.isfinite(directions.sum(axis=-1)).tolist()  # NaN or inf anywhere: not finite
         confs: list[float] = seg_conf.tolist()
         for k, (side, chain, iu, if_, cols, n_upper) in enumerate(self._plan):
             self._unreachable_arms[k] = False
