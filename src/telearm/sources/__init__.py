@@ -26,7 +26,7 @@ def load_recording(path: str | Path, fmt: str | None = None) -> SkeletonSequence
 def open_source(spec: str, **options: Any) -> Source:
     """The live source named by ``spec``; iterate it for skeletons.
 
-    ``udp://0.0.0.0:9000`` (options: ``timeout``, ``stop_after``), ``webcam:0`` and ``video:clip.mp4``
+    ``udp://127.0.0.1:9000`` (options: ``timeout``, ``stop_after``), ``webcam:0`` and ``video:clip.mp4``
     (options: ``model`` a ``.task`` file, ``every``, ``max_frames``), ``openni:`` or ``openni:session.oni``
     (OpenNI2/NiTE2; option ``max_frames``), ``file:session.mcap`` or any recording
     (options: ``speed``, 1 = real time, and ``format``). The returned object has ``stop()`` where the

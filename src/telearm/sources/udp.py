@@ -1,18 +1,29 @@
 """Skeleton frames from any tracker over UDP, as JSON datagrams (schema v1, docs/formats.md).
 
-Any program on any machine (a Kinect SDK tool on Windows, a ZED or OptiTrack bridge) can drive the robot by
-sending one datagram per frame. The receiver never trusts the network: a datagram that is too large, not
-JSON, of another schema version, names unknown joints, carries non-finite numbers or goes back in time is
-counted by reason in :attr:`UdpSource.dropped` and dropped; the loop goes on.
+A local tracker (a Kinect SDK bridge, a ZED or OptiTrack tool) drives the robot by sending one datagram per
+frame to 127.0.0.1. The receiver never trusts the sender: a datagram that is too large, not JSON, has a
+duplicate key, another schema version, unknown joints, non-finite or out-of-range numbers, or a time that
+goes back or leaps ahead is counted by reason in :attr:`UdpSource.dropped` and dropped; the loop goes on.
 
-When nothing arrives for ``timeout`` seconds the source yields an *untracked* frame (every joint missing)
-so the pipeline's safety rules see the loss and hold, then ease the servos to rest.
+Time: the sender's ``t`` only orders frames and spaces them. Every frame is re-stamped on the receiver's
+monotonic clock (the sender's steps, never ahead of the receiver's now), so a hostile or broken clock
+cannot freeze the pipeline's hold/rest timers. A sender whose clock restarts (a tracker run twice) or jumps
+is resynchronised after a few consistent frames, counted in :attr:`UdpSource.resyncs` and logged.
+
+Load: each time the consumer asks for a frame the source empties the socket and decodes only the newest
+datagrams, so a flood never leaves the servos on stale frames; the skipped ones count as ``superseded``.
+
+When nothing arrives for ``timeout`` seconds the source yields an *untracked* frame (every joint missing),
+then one every ``idle_period``, so the pipeline's safety rules see the loss, hold, and rest on time.
 """
 
 from __future__ import annotations
 
+import ipaddress
 import json
+import logging
 import math
+import selectors
 import socket
 import threading
 import time
@@ -24,12 +35,21 @@ import numpy as np
 
 from telearm.skeleton import CANONICAL, CANONICAL_JOINTS, Skeleton
 
+log = logging.getLogger(__name__)
+
 #: The schema version this module reads and writes.
 SCHEMA_VERSION = 1
-#: Largest datagram accepted (bytes). IPv4 cannot carry more than 65 507 bytes of UDP payload anyway.
+#: Largest datagram accepted (bytes). A full 25-joint frame is about 2 KB; IPv4 carries at most 65 507 bytes.
 MAX_DATAGRAM = 64 * 1024
+#: Largest |t| accepted (seconds): covers a sender's monotonic clock and Unix time for centuries.
+MAX_TIME = 1e10
+#: Largest |coordinate| accepted (metres): far beyond any tracker's range, small enough to stay finite in the VA.
+MAX_COORDINATE = 1e4
+#: Datagrams read per wake-up at most (bounds the work of one frame under a flood).
+MAX_DRAIN = 4096
 
 _INDEX = {name: i for i, name in enumerate(CANONICAL_JOINTS)}
+_LOOPBACK_NAMES = {"localhost", "ip6-localhost", "ip6-loopback"}
 
 
 class FrameError(ValueError):
@@ -46,29 +66,44 @@ def _reject_constant(name: str) -> float:
     raise FrameError("non_finite", f"JSON constant {name}")
 
 
-def _number(v: Any, what: str) -> float:
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    # RFC 8259 leaves duplicate names undefined; Python keeps the last one, another parser the first. Refuse.
+    out: dict[str, Any] = {}
+    for k, v in pairs:
+        if k in out:
+            raise FrameError("duplicate_key", repr(k)[:80])
+        out[k] = v
+    return out
+
+
+def _number(v: Any, what: str, bound: float) -> float:
     if isinstance(v, bool) or not isinstance(v, int | float):
         raise FrameError("bad_value", f"{what} is not a number: {v!r}"[:120])
-    f = float(v)
+    try:
+        f = float(v)
+    except OverflowError:  # an integer literal beyond any float
+        raise FrameError("non_finite", f"{what} overflows a float") from None
     if not math.isfinite(f):
-        raise FrameError("non_finite", f"{what} = {v!r}")
+        raise FrameError("non_finite", f"{what} = {v!r}"[:120])
+    if abs(f) > bound:
+        raise FrameError("bad_time" if what == "t" else "bad_value", f"{what} = {f!r} outside +-{bound:g}")
     return f
 
 
 def decode_frame(data: bytes, max_bytes: int = MAX_DATAGRAM) -> Skeleton:
-    """One datagram to a :class:`Skeleton` on the canonical joint set, or :class:`FrameError`.
+    """One datagram to a :class:`Skeleton` on the canonical joint set (the sender's ``t``), or :class:`FrameError`.
 
     Joints not in the datagram are missing (NaN, confidence 0).
     """
     if len(data) > max_bytes:
         raise FrameError("oversized", f"{len(data)} bytes > {max_bytes}")
     try:
-        msg = json.loads(data.decode("utf-8"), parse_constant=_reject_constant)
+        msg = json.loads(data.decode("utf-8"), parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
     except FrameError:
         raise
     except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
         raise FrameError("bad_json", str(e)[:120]) from None
-    except (ValueError, OverflowError) as e:  # e.g. a huge integer literal
+    except (ValueError, OverflowError) as e:  # e.g. an integer literal of more digits than Python converts
         raise FrameError("bad_value", str(e)[:120]) from None
     if not isinstance(msg, dict):
         raise FrameError("not_object", f"top level is {type(msg).__name__}")
@@ -76,7 +111,7 @@ def decode_frame(data: bytes, max_bytes: int = MAX_DATAGRAM) -> Skeleton:
         raise FrameError("bad_version", f"v = {msg.get('v')!r}, expected {SCHEMA_VERSION}"[:120])
     if "t" not in msg:
         raise FrameError("bad_time", "no 't'")
-    t = _number(msg["t"], "t")
+    t = _number(msg["t"], "t", MAX_TIME)
     joints = msg.get("joints")
     if not isinstance(joints, dict):
         raise FrameError("bad_joints", "'joints' is not an object")
@@ -88,7 +123,7 @@ def decode_frame(data: bytes, max_bytes: int = MAX_DATAGRAM) -> Skeleton:
             raise FrameError("unknown_joint", repr(name)[:80])
         if not isinstance(value, list) or len(value) not in (3, 4):
             raise FrameError("bad_value", f"{name} is not [x, y, z] or [x, y, z, confidence]")
-        xyz = [_number(v, name) for v in value]
+        xyz = [_number(v, name, MAX_COORDINATE) for v in value]
         c = xyz[3] if len(xyz) == 4 else 1.0
         if not 0.0 <= c <= 1.0:
             raise FrameError("bad_value", f"{name} confidence {c} outside [0, 1]")
@@ -116,44 +151,149 @@ def encode_frame(skeleton: Skeleton) -> bytes:
 
 
 def parse_address(spec: str) -> tuple[str, int]:
-    """``udp://host:port`` or ``host:port`` to (host, port)."""
+    """``udp://host:port`` or ``host:port`` to (host, port); no host means 127.0.0.1 (this machine only)."""
     rest = spec.removeprefix("udp://")
     host, sep, port = rest.rpartition(":")
-    if not sep or not port.isdigit():
-        raise ValueError(f"expected udp://host:port, got {spec!r}")
-    return host.strip("[]") or "0.0.0.0", int(port)
+    if not sep or not port.isdigit() or not 0 <= int(port) <= 65535:
+        raise ValueError(f"expected udp://host:port with a port 0..65535, got {spec!r}")
+    return host.strip("[]") or "127.0.0.1", int(port)
+
+
+def is_loopback(host: str) -> bool:
+    """True when ``host`` only accepts datagrams from this machine."""
+    if host.lower() in _LOOPBACK_NAMES:
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def warn_if_exposed(host: str) -> bool:
+    """Log a warning (and return True) when binding ``host`` lets other machines drive the servos."""
+    if is_loopback(host):
+        return False
+    log.warning(
+        "UDP source bound to %s: any machine that can reach this port can move the servos (no authentication); "
+        "bind 127.0.0.1 for a local tracker, use `telearm robot` for a remote operator",
+        host,
+    )
+    return True
+
+
+class SenderClock:
+    """Places a sender's frame times on the receiver's monotonic clock, and notices restarts and leaps.
+
+    A frame belongs to the current sender session when its ``t`` moved forward, and by at most ``max_leap``
+    seconds more than the receiver's clock did since the session's last frame. Its local time advances by
+    the sender's step but never past the receiver's now. A frame outside the session is dropped; once
+    ``confirm`` such frames in a row agree with each other (a restarted sender, a clock that was reset)
+    and none of the current session came between, the session restarts on them.
+    """
+
+    def __init__(self, max_leap: float = 1.0, confirm: int = 3) -> None:
+        self.max_leap = max_leap
+        self.confirm = confirm
+        self.resyncs = 0
+        self.sender_t: float | None = None  # the sender's t of the newest accepted frame
+        self._now = -math.inf  # receiver time of that frame
+        self.local_t = -math.inf  # the newest local time handed out
+        self._candidate: tuple[float, float, int] | None = None  # (sender t, receiver time, frames in a row)
+
+    def _follows(self, t: float, now: float, prev_t: float, prev_now: float) -> bool:
+        step = t - prev_t
+        return step > 0 and step - (now - prev_now) <= self.max_leap
+
+    def _next_local(self, wanted: float) -> float:
+        # Strictly increasing, so every stage downstream sees time move forward.
+        self.local_t = max(wanted, math.nextafter(self.local_t, math.inf) + 1e-9)
+        return self.local_t
+
+    def place(self, t: float, now: float, newest: bool = True) -> float:
+        """The local time of a frame the sender stamped ``t``, received at ``now``; FrameError if dropped.
+
+        ``newest=False`` (an older datagram of the same wake-up) only joins the current session: frames
+        fed out of their order must not count towards a resynchronisation.
+        """
+        if self.sender_t is None:
+            return self._start(t, now)
+        if self._follows(t, now, self.sender_t, self._now):
+            self._candidate = None
+            local = min(self.local_t + (t - self.sender_t), now)
+            self.sender_t, self._now = t, now
+            return self._next_local(local)
+        if not newest:
+            raise FrameError("out_of_order" if t <= self.sender_t else "time_leap", f"t = {t!r}")
+        c = self._candidate
+        if c is not None and self._follows(t, now, c[0], c[1]):
+            self._candidate = (t, now, c[2] + 1)
+        else:
+            self._candidate = (t, now, 1)
+        if self._candidate[2] >= self.confirm:
+            old = self.sender_t
+            self.resyncs += 1
+            log.warning(
+                "UDP sender clock went from t=%.6g to t=%.6g (restarted or reset): resynchronised after %d frames",
+                old, t, self.confirm,
+            )  # fmt: skip
+            return self._start(t, now)
+        if t <= self.sender_t:
+            raise FrameError("out_of_order", f"t = {t!r} after {self.sender_t!r}")
+        raise FrameError("time_leap", f"t = {t!r} leapt {t - self.sender_t:.6g} s after {self.sender_t!r}")
+
+    def _start(self, t: float, now: float) -> float:
+        self.sender_t, self._now, self._candidate = t, now, None
+        return self._next_local(now)
+
+    def idle(self, now: float) -> float:
+        """The local time of an untracked frame made at ``now``."""
+        return self._next_local(now)
 
 
 class UdpSource:
     """Iterate the skeletons arriving on a UDP port; :meth:`stop` (from any thread) ends the iteration.
 
-    ``timeout`` seconds without a good frame, once frames have come, yields an untracked frame (and again
-    every ``timeout``), its time extrapolated from the sender's clock, so a live loop notices tracking loss;
-    set ``idle_frames=False`` to just keep waiting. ``stop_after`` ends the iteration after that many
-    seconds without a good frame (None: never).
+    Frames carry the receiver's monotonic time (see the module docstring); :attr:`sender_time` is the
+    sender's ``t`` of the newest accepted one. ``timeout`` seconds without a good frame, once frames have
+    come, yields an untracked frame, then one every ``idle_period`` (default ``min(timeout, 0.05)``), so a
+    live loop notices tracking loss and rests on time; ``idle_frames=False`` just keeps waiting.
+    ``stop_after`` ends the iteration after that many seconds without a good frame (None: never).
     """
 
     def __init__(
         self,
-        host: str = "0.0.0.0",
+        host: str = "127.0.0.1",
         port: int = 9000,
         timeout: float = 0.5,
         max_bytes: int = MAX_DATAGRAM,
         idle_frames: bool = True,
         stop_after: float | None = None,
         clock: Callable[[], float] = time.monotonic,
+        idle_period: float | None = None,
+        max_leap: float = 1.0,
+        resync_frames: int = 3,
     ) -> None:
+        if not (math.isfinite(timeout) and timeout > 0):
+            raise ValueError(f"timeout must be a positive number of seconds, got {timeout!r}")
         self.timeout = timeout
+        self.idle_period = min(timeout, 0.05) if idle_period is None else idle_period
         self.max_bytes = max_bytes
         self.idle_frames = idle_frames
         self.stop_after = stop_after
         self._clock = clock
+        self.exposed = warn_if_exposed(host)
         self.sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
-        self.sock.bind((host, port))
-        # A short poll so stop() is noticed quickly even with a long timeout.
-        self.sock.settimeout(min(timeout, 0.1))
+        try:
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)
+            self.sock.bind((host, port))
+        except OSError as e:
+            self.sock.close()
+            raise ConnectionError(f"cannot listen on udp://{host}:{port}: {e}") from None
+        self.sock.setblocking(False)
+        self._selector = selectors.DefaultSelector()
+        self._selector.register(self.sock, selectors.EVENT_READ)
         self._stop = threading.Event()
+        self.clock_sync = SenderClock(max_leap, resync_frames)
         self.received = 0
         self.accepted = 0
         self.idle = 0
@@ -166,11 +306,27 @@ class UdpSource:
         host, port = self.sock.getsockname()[:2]
         return host, port
 
+    @property
+    def resyncs(self) -> int:
+        return self.clock_sync.resyncs
+
+    @property
+    def sender_time(self) -> float | None:
+        return self.clock_sync.sender_t
+
+    def stats(self) -> dict[str, Any]:
+        """Counters for a status line or a summary."""
+        return {
+            "received": self.received, "accepted": self.accepted, "idle": self.idle,
+            "resyncs": self.resyncs, "dropped": dict(self.dropped),
+        }  # fmt: skip
+
     def stop(self) -> None:
         self._stop.set()
 
     def close(self) -> None:
         self._stop.set()
+        self._selector.close()
         self.sock.close()
 
     def __enter__(self) -> UdpSource:
@@ -179,48 +335,74 @@ class UdpSource:
     def __exit__(self, *exc: object) -> None:
         self.close()
 
-    def __iter__(self) -> Iterator[Skeleton]:
-        last_t = -math.inf  # latest timestamp yielded (frames must move forward in time)
-        last_good_t: float | None = None
-        last_good_local = self._clock()
-        next_idle = last_good_local + self.timeout
-        buf = bytearray(self.max_bytes + 1)
-        while not self._stop.is_set():
+    def _drain(self, buf: bytearray) -> list[bytes]:
+        """Every datagram waiting in the socket (at most MAX_DRAIN), oldest first."""
+        out: list[bytes] = []
+        while len(out) < MAX_DRAIN:
             try:
                 n = self.sock.recv_into(buf)
-            except TimeoutError:
-                n = -1
-            except OSError:
-                if self._stop.is_set():
-                    return
-                raise
-            if n >= 0:
-                self.received += 1
+            except (BlockingIOError, InterruptedError):
+                break
+            out.append(bytes(buf[:n]))
+        self.received += len(out)
+        return out
+
+    def _newest_good(self, batch: list[bytes]) -> Skeleton | None:
+        """The newest datagram that decodes, placed on the local clock; older ones are superseded."""
+        fed = False
+        for k in range(len(batch) - 1, -1, -1):
+            try:
+                sk = decode_frame(batch[k], self.max_bytes)
+                first, fed = not fed, True
+                local = self.clock_sync.place(sk.timestamp, self._clock(), newest=first)
+            except FrameError as e:
+                self.dropped[e.reason] += 1
+                continue
+            if k:
+                self.dropped["superseded"] += k
+            return Skeleton(local, sk.positions, sk.confidence, sk.joint_set)
+        return None
+
+    def __iter__(self) -> Iterator[Skeleton]:
+        last_good_local: float | None = None  # receiver time of the newest good frame
+        started = self._clock()
+        next_idle = math.inf
+        buf = bytearray(self.max_bytes + 1)
+        while not self._stop.is_set():
+            now = self._clock()
+            wait = min(0.1, max(0.0, next_idle - now))  # short, so stop() is noticed quickly
+            try:
+                ready = self._selector.select(wait)
+            except (OSError, ValueError):  # closed from another thread
+                return
+            if ready:
                 try:
-                    sk = decode_frame(bytes(buf[:n]), self.max_bytes)
-                    if sk.timestamp <= last_t:
-                        raise FrameError("out_of_order", f"t = {sk.timestamp} after {last_t}")
-                except FrameError as e:
-                    self.dropped[e.reason] += 1
-                else:
+                    batch = self._drain(buf)
+                except OSError:
+                    if self._stop.is_set():
+                        return
+                    raise
+                sk = self._newest_good(batch) if batch else None
+                if sk is not None:
                     self.accepted += 1
                     self.tracking = True
-                    last_t = last_good_t = sk.timestamp
                     last_good_local = self._clock()
                     next_idle = last_good_local + self.timeout
                     yield sk
                     continue
             # Nothing good arrived (silence or only bad datagrams): notice tracking loss.
             now = self._clock()
-            if self.stop_after is not None and now - last_good_local >= self.stop_after:
+            since = now - (started if last_good_local is None else last_good_local)
+            if self.stop_after is not None and since >= self.stop_after:
                 return
-            # Before the first good frame there is nothing to lose, and no sender clock to extrapolate.
-            if self.idle_frames and last_good_t is not None and now >= next_idle:
-                next_idle = now + self.timeout
+            # Before the first good frame there is nothing to lose.
+            if self.idle_frames and last_good_local is not None and now >= next_idle:
+                next_idle = now + self.idle_period
                 self.tracking = False
                 self.idle += 1
-                t = max(last_good_t + (now - last_good_local), last_t + 1e-6)
-                last_t = t
                 yield Skeleton(
-                    t, np.full((len(CANONICAL_JOINTS), 3), np.nan), np.zeros(len(CANONICAL_JOINTS)), CANONICAL
+                    self.clock_sync.idle(now),
+                    np.full((len(CANONICAL_JOINTS), 3), np.nan),
+                    np.zeros(len(CANONICAL_JOINTS)),
+                    CANONICAL,
                 )
