@@ -66,3 +66,86 @@ def test_robot_file_errors_name_file_and_key(tmp_path: Path, text: str, needle: 
     with pytest.raises(RobotFileError) as e:
         load_robot(p)
     assert "r.toml" in str(e.value) and needle in str(e.value)
+
+
+# -- issue 13: a robot file the protocol or the safety rules cannot honour stops at load --------------------
+
+_SERVO = '[[servo]]\nid = 1\nangle = "a"\n'
+
+
+@pytest.mark.parametrize(
+    ("text", "needles"),
+    [
+        ("[safety]\nrest_speed = 0\n" + _SERVO, ["[safety]", "'rest_speed'", "above 0", "1000"]),
+        ("[safety]\nrest_speed = 1500\n" + _SERVO, ["'rest_speed'", "at most 1000 deg/s (telearm-ascii)", "1500"]),
+        ("[safety]\nrest_after_s = -1\n" + _SERVO, ["[safety]", "'rest_after_s'", ">= 0", "-1"]),
+        ('[robot]\nchecksum = "no"\n' + _SERVO, ["[robot]", "'checksum'", "true or false", "'no'"]),
+        ('[robot]\nprotocol = "ssc32"\nchecksum = true\n' + _SERVO, ["'checksum'", "ssc32 protocol has no"]),
+        ("[robot]\nbaud = 0\n" + _SERVO, ["[robot]", "'baud'", "positive integer", "got 0"]),
+        ("[robot]\nbaud = -9600\n" + _SERVO, ["'baud'", "-9600"]),
+        ('[robot]\nbaud = "fast"\n' + _SERVO, ["'baud'", "'fast'"]),
+        (_SERVO + "pulse_range_us = [2500, 500]\n", ["servo #1", "'pulse_range_us'", "low < high", "invert"]),
+        (_SERVO + "pulse_range_us = [-100, 2500]\n", ["'pulse_range_us'", "200 <= low", "-100"]),
+        (_SERVO + "pulse_range_us = [500, 9000]\n", ["'pulse_range_us'", "<= 2500 us"]),
+        ('[robot]\nprotocol = "ssc32"\n' + _SERVO + "pulse_range_us = [400, 2500]\n", ["500 <= low", "ssc32"]),
+        (_SERVO + 'invert = "yes"\n', ["servo #1", "'invert'", "true or false"]),
+        ("[saftey]\nrest_speed = 10\n" + _SERVO, ["top level", "'saftey'", "did you mean 'safety'", "allowed:"]),
+        ("[safety]\nrest_afer_s = 2\n" + _SERVO, ["[safety]", "'rest_afer_s'", "did you mean 'rest_after_s'"]),
+        ("[robot]\nprotocl = \"ssc32\"\n" + _SERVO, ["[robot]", "'protocl'", "did you mean 'protocol'"]),
+        ("[defaults]\nsped = 30\n" + _SERVO, ["[defaults]", "'sped'", "did you mean 'speed'"]),
+        ("[defaults]\nid = 3\n" + _SERVO, ["[defaults]", "'id'"]),
+        (_SERVO + "limts = [0, 90]\n", ["servo #1", "'limts'", "did you mean 'limits'"]),
+        ('safety = 3\n' + _SERVO, ["[safety] must be a table"]),
+        ("servo = [1, 2]\n", ["servo #1 must be a table"]),
+        ('[robot]\nprotocol = "ssc32"\n[[servo]]\nid = 32\nangle = "a"\n', ["'id'", "0..31", "ssc32", "got 32"]),
+        ('[robot]\nprotocol = "maestro"\n[[servo]]\nid = 24\nangle = "a"\n', ["'id'", "0..23", "maestro"]),
+        ('[[servo]]\nid = 100\nangle = "a"\n', ["'id'", "0..99", "telearm-ascii"]),
+        ('[[servo]]\nid = true\nangle = "a"\n', ["'id'", "got True"]),
+        ('[robot]\nprotocol = "dynamixel"\n' + _SERVO, ["'protocol'", "telearm-ascii, ssc32, maestro"]),
+    ],
+)
+def test_robot_file_values_the_link_cannot_carry(tmp_path: Path, text: str, needles: list[str]) -> None:
+    p = tmp_path / "bad-robot.toml"
+    p.write_text(text)
+    with pytest.raises(RobotFileError) as e:
+        load_robot(p)
+    msg = str(e.value)
+    assert msg.startswith(str(p)), msg
+    for needle in needles:
+        assert needle in msg, (needle, msg)
+
+
+def test_kinematics_keys_and_arm_sections_are_known(tmp_path: Path) -> None:
+    text = (
+        '[arm.right]\nchain = "x"\n'
+        "[defaults]\njoint_scale = -1.0\n"
+        '[[servo]]\nid = 1\nangle = "a"\njoint = "right.shoulder_pitch"\njoint_zero = 90.0\njoint_scale = 1.0\n'
+    )
+    p = tmp_path / "arm.toml"
+    p.write_text(text)
+    robot = load_robot(p)
+    assert robot.servos[0].channel == "a"
+
+
+def test_the_edges_of_what_is_allowed_load(tmp_path: Path) -> None:
+    p = tmp_path / "edge.toml"
+    p.write_text(
+        '[robot]\nprotocol = "ssc32"\nbaud = 9600\nchecksum = false\n'
+        "[safety]\nrest_after_s = 0\nrest_speed = 1000\n"
+        '[[servo]]\nid = 0\nangle = "a"\npulse_range_us = [500, 2500]\n'
+        '[[servo]]\nid = 31\nangle = "b"\ninvert = true\n'
+    )
+    robot = load_robot(p)
+    assert [s.id for s in robot.servos] == [0, 31] and robot.baud == 9600 and robot.rest_after_s == 0.0
+
+
+def test_a_directory_or_an_unreadable_file_is_a_clear_error(tmp_path: Path) -> None:
+    binary = tmp_path / "robot.toml"
+    binary.write_bytes(b"\xff\xfe[robot]\n")
+    cases = [(tmp_path, "is a directory"), (binary, "not a text file")]
+    if Path("/proc/self/mem").exists():  # a file that exists and cannot be read, even by root
+        cases.append((Path("/proc/self/mem"), "cannot read the robot file"))
+    for path, needle in cases:
+        with pytest.raises(RobotFileError) as e:
+            load_robot(path)
+        assert str(path) in str(e.value) and needle in str(e.value)

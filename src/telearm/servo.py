@@ -8,6 +8,7 @@ servo's hard limits. A value outside the limits is clamped and counted, never se
 
 from __future__ import annotations
 
+import difflib
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -133,7 +134,7 @@ def _pair(file: str, where: str, key: str, value: Any) -> tuple[float, float]:
     if (
         not isinstance(value, list)
         or len(value) != 2
-        or not all(isinstance(v, int | float) and math.isfinite(v) for v in value)
+        or not all(isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v) for v in value)
     ):
         raise RobotFileError(f"{file}: {where}: '{key}' must be a pair of numbers [low, high], got {value!r}")
     return float(value[0]), float(value[1])
@@ -145,16 +146,43 @@ def _number(file: str, where: str, key: str, value: Any) -> float:
     return float(value)
 
 
+def _flag(file: str, where: str, key: str, value: Any) -> bool:
+    # TOML has real booleans; "no" or 0 would be read as something else by someone else.
+    if not isinstance(value, bool):
+        raise RobotFileError(f"{file}: {where}: '{key}' must be true or false (a TOML boolean), got {value!r}")
+    return value
+
+
 _SERVO_KEYS = {
     "id", "name", "angle", "input_range", "servo_range", "limits", "invert", "trim", "speed", "rest",
     "pulse_range_us",
+    "joint", "joint_zero", "joint_scale",  # the joint a servo drives (kinematics, issue 12)
 }  # fmt: skip
+_DEFAULT_KEYS = _SERVO_KEYS - {"id", "name", "angle", "joint"}
+_ROBOT_KEYS = {"name", "protocol", "model", "baud", "checksum"}
+_SAFETY_KEYS = {"rest_after_s", "rest_speed"}
+_SECTIONS = {"robot", "safety", "defaults", "servo", "arm"}  # [arm.*]: the arm chains (kinematics, issue 12)
+
+
+def _check_keys(file: str, where: str, table: Any, allowed: set[str]) -> dict[str, Any]:
+    if not isinstance(table, dict):
+        raise RobotFileError(f"{file}: {where} must be a table, got {table!r}"[:200])
+    unknown = sorted(set(table) - allowed)
+    if unknown:
+        hints = []
+        for k in unknown:
+            close = difflib.get_close_matches(k, allowed, n=1)
+            hints.append(f"{k!r}" + (f" (did you mean {close[0]!r}?)" if close else ""))
+        raise RobotFileError(
+            f"{file}: {where}: unknown keys [{', '.join(hints)}]; allowed: {', '.join(sorted(allowed))}"
+        )
+    return table
 
 
 def _protocol(file: str, head: dict[str, Any]) -> tuple[str, str | None, WireProtocol]:
     """The ``[robot]`` protocol and servo model, and the protocol object that says what they can carry."""
-    protocol = str(head.get("protocol", "telearm-ascii"))
-    if protocol not in PROTOCOLS:
+    protocol = head.get("protocol", "telearm-ascii")
+    if not isinstance(protocol, str) or protocol not in PROTOCOLS:
         raise RobotFileError(
             f"{file}: [robot]: 'protocol' must be one of {', '.join(PROTOCOLS)}, got {protocol!r}"
         )
@@ -168,39 +196,64 @@ def _protocol(file: str, head: dict[str, Any]) -> tuple[str, str | None, WirePro
 
 
 def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
-    """Build a Robot from parsed TOML, with errors that name the file, the servo and the key."""
-    head = data.get("robot", {})
-    defaults = data.get("defaults", {})
-    safety = data.get("safety", {})
-    servos_raw = data.get("servo")
-    if not isinstance(servos_raw, list) or not servos_raw:
-        raise RobotFileError(f"{file}: expected one or more [[servo]] tables")
+    """Build a Robot from parsed TOML, with errors that name the file, the table, the key and what is allowed.
+
+    Everything the protocol cannot carry or the safety rules cannot honour stops here: unknown sections and
+    keys, ids, speeds and pulse widths beyond the protocol's, a rest that would jump, a negative rest delay.
+    """
+    _check_keys(file, "top level", data, _SECTIONS)
+    head = _check_keys(file, "[robot]", data.get("robot", {}), _ROBOT_KEYS)
+    defaults = _check_keys(file, "[defaults]", data.get("defaults", {}), _DEFAULT_KEYS)
+    safety = _check_keys(file, "[safety]", data.get("safety", {}), _SAFETY_KEYS)
     protocol, model, wire = _protocol(file, head)
     id_max = wire.max_id
     angle_lo, angle_hi = wire.angle_range
+    baud = head.get("baud", 115200)
+    if isinstance(baud, bool) or not isinstance(baud, int) or baud <= 0:
+        raise RobotFileError(f"{file}: [robot]: 'baud' must be a positive integer (e.g. 115200), got {baud!r}")
+    checksum = _flag(file, "[robot]", "checksum", head.get("checksum", False))
+    if checksum and not wire.has_checksum:
+        raise RobotFileError(f"{file}: [robot]: 'checksum' must be false: the {protocol} protocol has no checksum")
+    name = head.get("name", Path(file).stem)
+    if not isinstance(name, str):
+        raise RobotFileError(f"{file}: [robot]: 'name' must be a string, got {name!r}")
+    rest_after_s = _number(file, "[safety]", "rest_after_s", safety.get("rest_after_s", 1.0))
+    if rest_after_s < 0:
+        raise RobotFileError(f"{file}: [safety]: 'rest_after_s' must be >= 0 seconds, got {rest_after_s!r}")
+    rest_speed = _number(file, "[safety]", "rest_speed", safety.get("rest_speed", 30.0))
+    if not 0 < rest_speed <= wire.max_speed:
+        raise RobotFileError(
+            f"{file}: [safety]: 'rest_speed' must be above 0 (0 would jump to rest) and at most "
+            f"{wire.max_speed:g} deg/s ({protocol}), got {rest_speed!r}"
+        )
+    servos_raw = data.get("servo")
+    if not isinstance(servos_raw, list) or not servos_raw:
+        raise RobotFileError(f"{file}: expected one or more [[servo]] tables")
     servos = []
     seen: set[int] = set()
     for n, raw in enumerate(servos_raw, start=1):
         where = f"servo #{n}"
-        unknown = set(raw) - _SERVO_KEYS
-        if unknown:
-            raise RobotFileError(f"{file}: {where}: unknown keys {sorted(unknown)}")
+        _check_keys(file, where, raw, _SERVO_KEYS)
         merged = defaults | raw
-        if "id" not in raw or not isinstance(raw["id"], int) or not 0 <= raw["id"] <= id_max:
-            raise RobotFileError(f"{file}: {where}: 'id' must be an integer 0..{id_max} ({protocol})")
-        if raw["id"] in seen:
-            raise RobotFileError(f"{file}: {where}: duplicate id {raw['id']}")
-        seen.add(raw["id"])
+        sid = raw.get("id")
+        if isinstance(sid, bool) or not isinstance(sid, int) or not 0 <= sid <= id_max:
+            raise RobotFileError(
+                f"{file}: {where}: 'id' must be an integer 0..{id_max} (the channels {protocol} can carry), "
+                f"got {sid!r}"
+            )
+        if sid in seen:
+            raise RobotFileError(f"{file}: {where}: duplicate id {sid}")
+        seen.add(sid)
         if not isinstance(raw.get("angle"), str):
             raise RobotFileError(f"{file}: {where}: 'angle' must name an angle channel, e.g. \"right.alpha\"")
         spec = ServoSpec(
-            id=raw["id"],
-            name=str(raw.get("name", f"servo {raw['id']}")),
+            id=sid,
+            name=str(raw.get("name", f"servo {sid}")),
             channel=raw["angle"],
             input_range=_pair(file, where, "input_range", merged.get("input_range", [0.0, 180.0])),
             servo_range=_pair(file, where, "servo_range", merged.get("servo_range", [0.0, 180.0])),
             limits=_pair(file, where, "limits", merged.get("limits", [0.0, 180.0])),
-            invert=bool(merged.get("invert", False)),
+            invert=_flag(file, where, "invert", merged.get("invert", False)),
             trim=_number(file, where, "trim", merged.get("trim", 0.0)),
             speed=_number(file, where, "speed", merged.get("speed", 120.0)),
             rest=_number(file, where, "rest", merged.get("rest", 90.0)),
@@ -215,18 +268,27 @@ def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
             )
         if not lo <= spec.rest <= hi:
             raise RobotFileError(f"{file}: {where}: 'rest' {spec.rest} is outside its limits {spec.limits}")
-        if not 0.0 <= spec.speed <= 1000.0:
-            raise RobotFileError(f"{file}: {where}: 'speed' must be 0..1000 deg/s (protocol v1)")
+        if not 0.0 <= spec.speed <= wire.max_speed:
+            raise RobotFileError(
+                f"{file}: {where}: 'speed' must be 0..{wire.max_speed:g} deg/s ({protocol}), got {spec.speed!r}"
+            )
+        p_lo, p_hi = spec.pulse_range_us
+        pulse_lo, pulse_hi = wire.pulse_range_us
+        if not pulse_lo <= p_lo < p_hi <= pulse_hi:
+            raise RobotFileError(
+                f"{file}: {where}: 'pulse_range_us' must satisfy {pulse_lo:g} <= low < high <= {pulse_hi:g} us "
+                f"({protocol}; a reversed servo is 'invert = true'), got {[p_lo, p_hi]}"
+            )
         servos.append(spec)
     return Robot(
-        name=str(head.get("name", Path(file).stem)),
+        name=name,
         servos=tuple(servos),
         protocol=protocol,
         model=model,
-        baud=int(head.get("baud", 115200)),
-        checksum=bool(head.get("checksum", False)),
-        rest_after_s=_number(file, "[safety]", "rest_after_s", safety.get("rest_after_s", 1.0)),
-        rest_speed=_number(file, "[safety]", "rest_speed", safety.get("rest_speed", 30.0)),
+        baud=baud,
+        checksum=checksum,
+        rest_after_s=rest_after_s,
+        rest_speed=rest_speed,
         source=file,
     )
 
@@ -238,6 +300,12 @@ def load_robot(path: str | Path) -> Robot:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise RobotFileError(f"{p}: no such robot file") from None
+    except IsADirectoryError:
+        raise RobotFileError(f"{p}: is a directory, expected a robot file (.toml)") from None
+    except UnicodeDecodeError as e:
+        raise RobotFileError(f"{p}: not a text file (UTF-8): {e.reason} at byte {e.start}") from None
+    except OSError as e:
+        raise RobotFileError(f"{p}: cannot read the robot file: {e.strerror or e}") from None
     except tomllib.TOMLDecodeError as e:
         raise RobotFileError(f"{p}: not valid TOML: {e}") from None
     return parse_robot(data, str(p))

@@ -108,7 +108,14 @@ def test_record_from_udp_and_ctrl_c_finalizes_the_file(tmp_path: Path) -> None:
     assert "stopped by Ctrl-C" in stdout
     s = read_session(out)
     got = s.skeletons
-    n = len(seq)
-    _same_frames(seq, got.slice(0, n))
-    assert len(got) > n and not any(got[i].tracked for i in range(n, len(got)))  # tracking loss was seen
+    # The UDP source stamps frames on the receiver's clock and, when the loop falls behind, hands over the
+    # newest (issue 13): the recorded frames are the recording's, in order, bit-exact, possibly with gaps.
+    tracked = [i for i in range(len(got)) if got[i].tracked]
+    n = len(tracked)
+    index = {np.nan_to_num(seq.positions[i], nan=-999.0).tobytes(): i for i in range(len(seq))}
+    picked = [index[np.nan_to_num(got.positions[i], nan=-999.0).tobytes()] for i in tracked]
+    assert tracked == list(range(n)) and picked == sorted(set(picked)) and picked[-1] == len(seq) - 1
+    np.testing.assert_array_equal(got.confidence[:n], seq.confidence[picked])
+    assert np.all(np.diff(got.timestamps) > 0)
+    assert len(got) > n  # tracking loss was seen
     assert s.commands and set(s.commands[-1].states) == {"rest"}

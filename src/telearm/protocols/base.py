@@ -45,6 +45,10 @@ class WireProtocol(Protocol):
     has_checksum: bool
     #: The servo degrees it can carry (a robot file's ``limits`` must lie inside).
     angle_range: tuple[float, float]
+    #: The fastest ramp a robot file may ask for, in servo degrees per second.
+    max_speed: float
+    #: The pulse widths (us) a robot file's ``pulse_range_us`` must stay within.
+    pulse_range_us: tuple[float, float]
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         """One frame's moves as the bytes to write; raises ValueError for what the controller would reject."""
@@ -56,4 +60,9 @@ class WireProtocol(Protocol):
 
     def parse_reply(self, line: bytes) -> Reply | None:
         """One line from the controller; None when the protocol sends no replies; ValueError on garbage."""
+        ...
+
+    def watchdog_command(self, millis: int, checksum: bool = False) -> bytes | None:
+        """The bytes that make the controller stop on its own after ``millis`` ms without a move (0: off), or
+        None if it has no command watchdog. Every live path sends it at start (docs/safety.md)."""
         ...

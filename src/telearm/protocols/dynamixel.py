@@ -11,6 +11,7 @@ models (0..4095); a robot file's ``limits`` are in those degrees.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -58,6 +59,8 @@ class Dynamixel:
 
     has_checksum = False  # every packet carries its CRC/checksum; the robot file's option does not apply
     max_id = MAX_ID
+    pulse_range_us = (0.0, math.inf)  # no pulses on the wire: a robot file's pulse_range_us is not used
+    answers_every_line = False  # status packets are read by request/response (links.dynamixel_link)
 
     def __init__(self, version: int, model: str | None = None) -> None:
         name = model or DEFAULT_MODEL[version]
@@ -70,6 +73,7 @@ class Dynamixel:
         self.version = version
         self.name = f"dynamixel{version}"
         self.angle_range = (0.0, self.model.range_deg)
+        self.max_speed = self.model.max_speed_units * self.model.speed_unit_rpm * 6.0  # rpm -> deg/s
         self.packet_handler = sdk().PacketHandler(float(version))
         self.attached: set[int] = set()
         self._speed: dict[int, int] = {}
@@ -139,6 +143,9 @@ class Dynamixel:
 
     def parse_reply(self, line: bytes) -> Reply | None:
         return None
+
+    def watchdog_command(self, millis: int, checksum: bool = False) -> bytes | None:
+        return None  # no command watchdog this host switches on (the X series' Bus Watchdog is not used)
 
 
 def make_dynamixel1(model: str | None = None) -> Dynamixel:

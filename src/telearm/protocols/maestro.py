@@ -44,6 +44,8 @@ class Maestro:
     max_id = MAX_CHANNEL
     has_checksum = False
     angle_range = (0.0, 180.0)
+    max_speed = 1000.0  # the same ceiling as telearm-ascii: faster ramps are not a hobby servo's
+    pulse_range_us = (0.0, MAX_TARGET / 4)  # 14-bit targets in quarter-microseconds
 
     def __init__(self) -> None:
         self._speed: dict[int, int] = {}
@@ -53,6 +55,9 @@ class Maestro:
 
     def parse_reply(self, line: bytes) -> Reply | None:
         return None
+
+    def watchdog_command(self, millis: int, checksum: bool = False) -> bytes | None:
+        return None  # no command watchdog: the host cannot make this controller stop by itself
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         if checksum:

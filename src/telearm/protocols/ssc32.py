@@ -38,6 +38,8 @@ class Ssc32:
     max_id = MAX_CHANNEL
     has_checksum = False
     angle_range = (0.0, 180.0)
+    max_speed = 1000.0  # the same ceiling as telearm-ascii: faster ramps are not a hobby servo's
+    pulse_range_us = (500.0, 2500.0)  # SSC-32U user guide: 500 to 2500 us
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         return encode_group(commands, checksum)
@@ -47,3 +49,6 @@ class Ssc32:
 
     def parse_reply(self, line: bytes) -> Reply | None:
         return None
+
+    def watchdog_command(self, millis: int, checksum: bool = False) -> bytes | None:
+        return None  # no command watchdog: the host cannot make this controller stop by itself

@@ -325,6 +325,8 @@ class TelearmAscii:
     max_id = 99
     has_checksum = True
     angle_range = (0.0, 180.0)
+    max_speed = float(MAX_SPEED)
+    pulse_range_us = (200.0, 2500.0)  # what the firmware's channel table accepts (firmware/src/config.h)
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         return encode_batch(commands, checksum)
@@ -334,3 +336,6 @@ class TelearmAscii:
 
     def parse_reply(self, line: bytes) -> Reply | None:
         return parse_reply(line)
+
+    def watchdog_command(self, millis: int, checksum: bool = False) -> bytes | None:
+        return encode_watchdog(millis, checksum)

@@ -13,14 +13,30 @@ SOURCE_SPECS = "udp://host:port, webcam:N, video:path, openni:[file.oni], file:p
 
 
 def load_recording(path: str | Path, fmt: str | None = None) -> SkeletonSequence:
-    """Any recording: a session ``.mcap`` or a file :func:`telearm.formats.read_skeletons` reads."""
-    if Path(path).suffix.lower() == ".mcap" and fmt in (None, "mcap"):
-        from telearm.sources.mcap_io import read_session
+    """Any recording: a session ``.mcap`` or a file :func:`telearm.formats.read_skeletons` reads.
 
-        return read_session(path).skeletons
-    from telearm.formats import read_skeletons
+    A directory, a missing or an unreadable path is a :class:`~telearm.formats.FormatError` (or
+    :class:`~telearm.errors.SourceNotFoundError`) naming it, never a traceback from deep inside a reader.
+    """
+    from telearm.formats import FormatError, read_skeletons
 
-    return read_skeletons(path, fmt)
+    p = Path(path)
+    if p.is_dir():
+        raise FormatError(p, "path", "a recording file", "a directory")
+    if not p.exists():
+        raise SourceNotFoundError(f"{p}: no such recording")
+    try:
+        if p.suffix.lower() == ".mcap" and fmt in (None, "mcap"):
+            from telearm.sources.mcap_io import read_session
+
+            return read_session(path).skeletons
+        return read_skeletons(path, fmt)
+    except UnicodeDecodeError as e:
+        raise FormatError(p, f"byte {e.start}", "a text file (UTF-8)", e.reason) from None
+    except FileNotFoundError:
+        raise
+    except OSError as e:  # permissions, I/O errors, special files
+        raise FormatError(p, "file", "a readable file", e.strerror or str(e)) from None
 
 
 def open_source(spec: str, **options: Any) -> Source:
