@@ -214,7 +214,13 @@ class Pipeline:
 
 
 class ByteSink(Protocol):
-    """Anything the loop can write command lines to (a SerialLink, or a list in tests)."""
+    """Anything the loop can write command lines to (a SerialLink, or a list in tests).
+
+    A sink may also have ``write_frame(data)`` (frames the link may drop for a newer one, see
+    :class:`~telearm.links.serial_link.SerialLink`) and ``finish(final) -> bool`` (the rest pose, written
+    before anything still waiting, and the controller's command watchdog switched off); the loop uses them
+    when they are there.
+    """
 
     def write(self, data: bytes) -> None: ...
 
@@ -233,6 +239,7 @@ class LiveSummary:
     last_t: float = float("nan")
     min_servo: FloatArray | None = None
     max_servo: FloatArray | None = None
+    rest_sent: bool = False  # the rest pose reached the link at the end (False: the link was down)
 
 
 def run_live(
@@ -242,17 +249,19 @@ def run_live(
     on_frame: Callable[[FrameResult, LiveSummary], None] | None = None,
     clock: Callable[[], float] = time.perf_counter,
 ) -> LiveSummary:
-    """Drive ``link`` from ``frames`` until they end or Ctrl-C; always finish by sending the rest pose.
+    """Drive ``link`` from ``frames`` until they end or Ctrl-C (or SIGTERM, see :mod:`telearm.shutdown`);
+    always finish by sending the rest pose.
 
-    The per-frame cost recorded is from the skeleton's arrival to its bytes being written.
+    The per-frame cost recorded is from the skeleton's arrival to its bytes being handed to the link.
     """
     summary = LiveSummary()
+    send: Callable[[bytes], None] = getattr(link, "write_frame", None) or link.write
     try:
         for sk in frames:
             start = clock()
             result = pipeline.process(sk)
             if result.data:
-                link.write(result.data)
+                send(result.data)
                 summary.bytes_sent += len(result.data)
             summary.cost_s.append(clock() - start)
             summary.frames += 1
@@ -272,7 +281,12 @@ def run_live(
         summary.interrupted = True
     finally:
         rest = pipeline.shutdown_bytes()
-        link.write(rest)
+        finish: Callable[[bytes], bool] | None = getattr(link, "finish", None)
+        if finish is not None:
+            summary.rest_sent = bool(finish(rest))
+        else:
+            link.write(rest)
+            summary.rest_sent = True
         summary.bytes_sent += len(rest)
         summary.counters = pipeline.safety.counters
     return summary

@@ -49,6 +49,8 @@ class WireProtocol(Protocol):
     max_speed: float
     #: The pulse widths (us) a robot file's ``pulse_range_us`` must stay within.
     pulse_range_us: tuple[float, float]
+    #: Whether the controller answers every line (the link then paces on the answers, not only the baud).
+    answers_every_line: bool
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         """One frame's moves as the bytes to write; raises ValueError for what the controller would reject."""

@@ -46,6 +46,7 @@ class Maestro:
     angle_range = (0.0, 180.0)
     max_speed = 1000.0  # the same ceiling as telearm-ascii: faster ramps are not a hobby servo's
     pulse_range_us = (0.0, MAX_TARGET / 4)  # 14-bit targets in quarter-microseconds
+    answers_every_line = False
 
     def __init__(self) -> None:
         self._speed: dict[int, int] = {}

@@ -40,6 +40,7 @@ class Ssc32:
     angle_range = (0.0, 180.0)
     max_speed = 1000.0  # the same ceiling as telearm-ascii: faster ramps are not a hobby servo's
     pulse_range_us = (500.0, 2500.0)  # SSC-32U user guide: 500 to 2500 us
+    answers_every_line = False
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         return encode_group(commands, checksum)

@@ -327,6 +327,7 @@ class TelearmAscii:
     angle_range = (0.0, 180.0)
     max_speed = float(MAX_SPEED)
     pulse_range_us = (200.0, 2500.0)  # what the firmware's channel table accepts (firmware/src/config.h)
+    answers_every_line = True
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         return encode_batch(commands, checksum)

@@ -1,0 +1,118 @@
+"""The host's serial link against the real firmware in simavr (issue 13): a stream faster than the link
+carries never fails and always ends on the newest frame; the command watchdog the link switches on at open
+stops the servos by itself when the host process is killed. Times are the simulator's CPU cycles."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from pathlib import Path
+
+import pytest
+import serial
+
+from conftest import CYCLES_PER_US, DETACH_ELF, FRAME_CYCLES, channels
+from telearm.links import avr
+from telearm.links.serial_link import SerialLink
+from telearm.protocols.telearm_ascii import encode_batch, encode_status
+from telearm.servo_command import ServoCommand
+
+ROOT = Path(__file__).resolve().parents[2]
+MS = 1000 * CYCLES_PER_US
+
+
+def _line(angle: float) -> bytes:
+    return encode_batch([ServoCommand(c.id, angle, 0.0, 0) for c in channels()])
+
+
+def test_a_stream_faster_than_the_link_ends_on_the_newest_frame(built: None) -> None:
+    """Before: every frame went straight to the port, and a 150 frames/s stream ended in `write failed:
+    Write timeout` after 7-8 s. Now 1500 frames offered at ~600/s (4x the link's 115200-baud capacity for
+    these lines, and far more than simavr drains) are paced, the surplus is dropped and counted, and the
+    firmware ends on the last one."""
+    offered = 1500
+    with avr.avr_session() as session, SerialLink(session.pty) as link:
+        for k in range(offered):
+            link.write_frame(_line(float(k % 180)))
+            time.sleep(1 / 600)
+        assert link.flush(timeout=60)
+        pos = link.request(encode_status(), "POS", timeout=30)
+        st = link.status()
+        errors = {k: v for k, v in link.counts.items() if k.startswith("ERR")}
+    last = float((offered - 1) % 180)
+    assert all(c.target == last for c in pos.channels), pos.text
+    assert st.frames_sent + st.frames_dropped == offered and st.frames_dropped > 0
+    assert st.disconnects == 0 and errors == {}, (st, errors)
+
+
+_STREAMER = textwrap.dedent(
+    """
+    import sys, time
+    from telearm.links.serial_link import SerialLink
+    from telearm.protocols.telearm_ascii import encode_batch
+    from telearm.servo_command import ServoCommand
+    ids = [int(i) for i in sys.argv[2].split(",")]
+    link = SerialLink(sys.argv[1], watchdog_ms=int(sys.argv[3]), handshake_s=20)
+    k = 0
+    while True:
+        link.write_frame(encode_batch([ServoCommand(i, 60.0 + (k % 20), 0.0, 0) for i in ids]))
+        if k == 30:
+            print("streaming", flush=True)
+        k += 1
+        time.sleep(1 / 30)
+    """
+)
+
+
+@pytest.mark.parametrize("elf", ["detach", "hold"])
+def test_a_killed_host_leaves_the_firmware_to_stop_the_servos(built: None, elf: str) -> None:
+    """SIGKILL of the host (no rest, no goodbye): the watchdog the link switched on at open fires within its
+    time after the last move line; the detach build then stops every pulse, the default build holds."""
+    watchdog_ms = 300
+    ids = ",".join(str(c.id) for c in channels())
+    with avr.avr_session(DETACH_ELF if elf == "detach" else None) as session:
+        host = subprocess.Popen(
+            [sys.executable, "-c", _STREAMER, session.pty, ids, str(watchdog_ms)],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+        )  # fmt: skip
+        try:
+            assert host.stdout is not None
+            assert host.stdout.readline().strip() == "streaming", host.stderr.read() if host.stderr else ""
+            os.kill(host.pid, signal.SIGKILL)
+            host.wait(timeout=10)
+        finally:
+            if host.poll() is None:
+                host.kill()
+                host.wait()
+        with serial.Serial(session.pty, 115200, timeout=10) as port:
+            evt = b""
+            while not evt.endswith(b"EVT TIMEOUT\n"):
+                chunk = port.readline()
+                assert chunk, "no EVT TIMEOUT from the firmware"
+                evt += chunk
+            log = session.log()
+            rx_lf = [e.cycle for e in log.uart if e.direction == "R" and e.byte == 0x0A]
+            tx = [(e.cycle, e.byte) for e in log.uart if e.direction == "T"]
+            text = bytes(b for _, b in tx)
+            fired = tx[text.rindex(b"EVT TIMEOUT\n") + len("EVT TIMEOUT\n") - 1][0]
+            last_move = max(c for c in rx_lf if c < fired)
+            delay_ms = (fired - last_move) / MS
+            # polled once per 20 ms frame; "EVT TIMEOUT\n" takes ~1.2 ms to send
+            assert watchdog_ms <= delay_ms <= watchdog_ms + 20.0 + 2.0, delay_ms
+            after = session.wait_cycle(fired + 6 * FRAME_CYCLES)
+            for c in channels():
+                edges = after.edges(c.port, c.bit, after_cycle=fired + FRAME_CYCLES)
+                if elf == "detach":
+                    assert edges == [], f"channel {c.id} still pulsing after the watchdog"
+                else:
+                    pulses = after.pulses(c.port, c.bit, fired + FRAME_CYCLES)
+                    widths = {round(w / CYCLES_PER_US) for _, w in pulses}
+                    assert len(widths) == 1, f"channel {c.id} moved after the watchdog: {widths}"
+            port.write(encode_status())
+            reply = port.readline().decode().split()
+            states = {entry.split(":")[3] for entry in reply[1:]}
+            assert states == ({"D"} if elf == "detach" else {"A"}), reply
