@@ -312,10 +312,11 @@ def test_a_sender_run_twice_is_resynchronised_and_logged(caplog: pytest.LogCaptu
         reader.join(timeout=5)
         src.close()
     assert src.resyncs == 1
-    # Two frames of the restarted run are dropped while the clock's restart is confirmed (fewer when a
-    # frame is superseded by a newer one meanwhile); nothing else is lost but superseded frames.
-    assert set(src.dropped) <= {"out_of_order", "superseded"} and 1 <= src.dropped["out_of_order"] <= 2
-    assert src.accepted == len(got) == 2 * len(seq) - sum(src.dropped.values())
+    # The restarted run's first frames are dropped while its restart is confirmed (two, and more when the
+    # consumer falls behind and reads several per wake-up); nothing else is lost but superseded frames.
+    assert set(src.dropped) <= {"out_of_order", "superseded"} and src.dropped["out_of_order"] >= 2
+    assert src.accepted == len(got) == src.received - sum(src.dropped.values())
+    assert src.received == 2 * len(seq)
     assert src.sender_time == seq.timestamps[-1] - seq.timestamps[0]
     assert any("resynchronised" in r.getMessage() for r in caplog.records)
 
