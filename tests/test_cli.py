@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import re
 from pathlib import Path
 
 import pytest
@@ -25,9 +26,14 @@ def test_demo_runs_end_to_end_and_its_summary_is_sane(tmp_path: Path, capsys: py
     s = json.loads(out.read_text())
     assert s["frames"] == 197 and s["tracked_frames"] == 197
     assert s["bad_frames"] == 0
-    # Every line was accepted, none refused: one OK per frame plus the rest pose at the end.
-    assert s["replies"].get("OK") == s["frames"] + 1
+    # Every line was accepted, none refused: one OK per frame the link sent (at --speed 0 the pipeline outruns
+    # the link, so it drops all but the newest), plus the watchdog on, the rest pose and the watchdog off.
+    link = s["link"]
+    assert link["frames_sent"] + link["frames_dropped"] == s["frames"] and link["frames_sent"] > 0
+    assert s["replies"].get("OK") == link["frames_sent"] + 3
     assert not any(k.startswith("ERR") for k in s["replies"])
+    assert link["watchdog"] == "500 ms" and link["handshake"].startswith("ok (8 channels")
+    assert s["rest_sent"] and s["stopped_by"] == ""
     for (lo, hi), smin, smax in zip(s["limits"], s["servo_min"], s["servo_max"], strict=True):
         assert lo <= smin and smax <= hi  # nothing out of range was sent
         assert smax - smin > 20.0  # every servo moved
@@ -47,12 +53,21 @@ def test_angles_writes_one_row_per_frame(tmp_path: Path) -> None:
     assert rows[10]["bytes"].startswith("<1,") and rows[10]["state"].split() == ["tracking"] * 8
 
 
+def _sent_and_dropped(out: str) -> tuple[int, int]:
+    m = re.search(r"(\d+) frames sent, (\d+) dropped", out)
+    assert m, out
+    return int(m.group(1)), int(m.group(2))
+
+
 def test_run_replays_to_a_serial_port(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     with emulated_controller() as (port, ctl):
         rc = main(["run", "--input", str(DEMO_RECORDING), "--port", port, "--speed", "0", "--quiet"])
         assert rc == 0
-        assert ctl.lines_ok == 198 and not ctl.lines_err
-    assert "summary" in capsys.readouterr().out
+        out = capsys.readouterr().out
+        sent, dropped = _sent_and_dropped(out)
+        # every frame the link sent, plus the watchdog on, the rest pose and the watchdog off
+        assert ctl.lines_ok == sent + 3 and sent + dropped == 197 and not ctl.lines_err
+    assert "summary" in out and "rest pose sent" in out
 
 
 def test_filter_parameters_from_the_command_line(tmp_path: Path) -> None:
@@ -114,8 +129,10 @@ def test_live_run_refuses_an_offline_smoother(capsys: pytest.CaptureFixture) -> 
 def test_run_from_a_live_source_spec(capsys: pytest.CaptureFixture) -> None:
     with emulated_controller() as (port, ctl):
         rc = main(["run", "--source", f"file:{DEMO_RECORDING}", "--port", port, "--speed", "0", "--quiet"])
-        assert rc == 0 and ctl.lines_ok == 198
-    assert "summary" in capsys.readouterr().out
+        out = capsys.readouterr().out
+        sent, dropped = _sent_and_dropped(out)
+        assert rc == 0 and ctl.lines_ok == sent + 3 and sent + dropped == 197
+    assert "summary" in out
 
 
 def test_every_subcommand_is_registered() -> None:

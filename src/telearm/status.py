@@ -1,7 +1,8 @@
 """The one-line live status of a running loop, shared by every live command (demo, run, record, replay).
 
 It shows the frame count, frames per second, latency (capture to bytes out where the source knows its
-capture time, else the loop's own per-frame cost), each arm's tracking state and angles, and bytes sent.
+capture time, else the loop's own per-frame cost), each arm's tracking state and angles, bytes sent, and the
+serial link's state (lost and retrying, reconnected, frames dropped to keep the newest).
 On a terminal it redraws in place ten times a second; elsewhere (logs, CI) it prints a line a second.
 """
 
@@ -19,9 +20,10 @@ from telearm.pipeline import TRACKING, FrameResult, LiveSummary
 class LiveStatus:
     """Call it with each frame's result; ``total`` (0 if unknown) is the number of frames expected."""
 
-    def __init__(self, total: int = 0, source: Any = None, quiet: bool = False) -> None:
+    def __init__(self, total: int = 0, source: Any = None, quiet: bool = False, link: Any = None) -> None:
         self.total = total
         self.source = source
+        self.link = link  # anything with ``status().line()`` (a SerialLink): its state joins the line
         self.quiet = quiet
         self.tty = sys.stdout.isatty()
         self._last = 0.0
@@ -60,7 +62,13 @@ class LiveStatus:
         return (
             f"frame {s.frames:5d}{of}  t={r.timestamp:7.2f}s  {fps:5.1f} fps  latency {lat:5.1f} ms  {state:8s}  "
             f"{arms[0]}  {arms[1]}  bytes {s.bytes_sent}"
-        )
+        ) + self._link_part()
+
+    def _link_part(self) -> str:
+        status = getattr(self.link, "status", None)
+        if status is None:
+            return ""
+        return "  " + str(status().line())
 
     def end(self) -> None:
         """Finish the redrawn line on a terminal."""

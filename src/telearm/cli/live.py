@@ -15,22 +15,28 @@ import numpy as np
 
 from telearm.cli.options import (
     REPO,
+    add_link_options,
     add_pipeline_options,
     build_pipeline,
+    open_live_link,
     positive_baud,
     robot_path,
     spec_from_args,
 )
 from telearm.errors import ParameterError
 from telearm.links.base import Link
-from telearm.links.open import open_link
+from telearm.links.serial_link import SerialLink
 from telearm.pipeline import FrameResult, LiveSummary, run_live
 from telearm.protocols import MODEL_PROTOCOLS, Reply, make_protocol
 from telearm.servo import Robot, load_robot
+from telearm.shutdown import Terminated, graceful_signals
 from telearm.skeleton import Skeleton
 from telearm.sources import load_recording
 from telearm.sources.replay import replay
 from telearm.status import LiveStatus
+
+#: Exit status when the run ended but the rest pose could not be written (the link was down at the end).
+EXIT_REST_NOT_SENT = 3
 
 DEMO_RECORDING = REPO / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
 
@@ -60,6 +66,14 @@ class LiveResult:
     limits: list[list[float]]
     #: servo id -> [current, target, attached] as the controller reported them at the end
     final_positions: dict[str, list[Any]] | None
+    #: the rest pose reached the link at the end (False: the link was down)
+    rest_sent: bool = True
+    #: what ended the run early: "" (its input ended), "SIGINT", "SIGTERM", "SIGHUP"
+    stopped_by: str = ""
+    #: the serial link's status at the end (handshake, watchdog, drops, disconnects, reconnects)
+    link: dict[str, Any] = field(default_factory=dict)
+    #: the live source's counters where it keeps them (UDP: received, accepted, dropped by reason, resyncs)
+    source_stats: dict[str, Any] = field(default_factory=dict)
     frame_results: list[FrameResult] = field(default_factory=list, repr=False)
 
     def to_json(self) -> dict[str, Any]:
@@ -123,19 +137,33 @@ def live(
             f"filter {pipe.filter.name!r} is an offline smoother; a live run needs a causal filter"
         )
     frames: list[FrameResult] = []
-    status = LiveStatus(total, frames_in, quiet)
+    stopped_by = ""
+    final: Reply | None = None
+    # SIGTERM/SIGHUP end the run as Ctrl-C does: rest pose, watchdog off, port closed (docs/safety.md).
+    with graceful_signals() as signals, open_live_link(port, args, pipe) as link:
+        status = LiveStatus(total, frames_in, quiet, link=link)
 
-    def on_frame(r: FrameResult, s: LiveSummary) -> None:
-        frames.append(r)
-        status(r, s)
+        def on_frame(r: FrameResult, s: LiveSummary) -> None:
+            frames.append(r)
+            status(r, s)
 
-    with open_link(port, args.baud, pipe.protocol, [int(i) for i in pipe.map.ids]) as link:
-        summary = run_live(pipe, frames_in, link, on_frame)
+        try:
+            summary = run_live(pipe, frames_in, link, on_frame)
+        finally:
+            stop = getattr(frames_in, "stop", None)
+            if callable(stop):
+                stop()
         status.end()
-        final = _settle(link, args.settle)
-        time.sleep(0.1)
+        if summary.interrupted:
+            stopped_by = signal_name(signals)
+        if not signals:  # after SIGTERM, exit at once: the controller finishes the rest move by itself
+            with contextlib.suppress(Terminated):
+                final = _settle(link, args.settle)
+                time.sleep(0.1)
         link.replies()
         counts = dict(link.counts)
+        link_status = asdict(link.status()) if isinstance(link, SerialLink) else {}
+    source_stats = frames_in.stats() if hasattr(frames_in, "stats") else {}
     sent = np.array([r.servo for r in frames]) if frames else np.zeros((0, len(pipe.map.ids)))
     line_bytes = [len(r.data) for r in frames if r.data]
     per_frame = float(np.mean(line_bytes)) if line_bytes else 0.0
@@ -162,8 +190,25 @@ def live(
         final_positions=(
             {str(c.servo_id): [c.current, c.target, c.attached] for c in final.channels} if final else None
         ),
+        rest_sent=summary.rest_sent,
+        stopped_by=stopped_by,
+        link=link_status,
+        source_stats=source_stats,
         frame_results=frames,
     )
+
+
+def signal_name(received: list[int]) -> str:
+    """What ended a run early: the first termination signal received, else Ctrl-C."""
+    import signal
+
+    return signal.Signals(received[0]).name if received else "SIGINT"
+
+
+def exit_status(s: LiveResult) -> int:
+    """0 when the servos were sent to rest, whatever ended the run (end of input, Ctrl-C, SIGTERM, SIGHUP);
+    3 when the rest pose could not be written (docs/safety.md)."""
+    return 0 if s.rest_sent else EXIT_REST_NOT_SENT
 
 
 def print_summary(s: LiveResult, controller: str) -> None:
@@ -178,6 +223,17 @@ def print_summary(s: LiveResult, controller: str) -> None:
     )
     print(f"  safety           clamped {s.clamped}, held {s.held}, rested {s.rested}, bad frames {s.bad_frames}")
     print(f"  replies          {s.replies}")
+    if s.link:
+        ln = s.link
+        print(
+            f"  link             handshake {ln['handshake']}, watchdog {ln['watchdog']}, "
+            f"{ln['frames_sent']} frames sent, {ln['frames_dropped']} dropped (newest kept), "
+            f"{ln['disconnects']} lost, {ln['reconnects']} reconnected"
+        )
+    if s.source_stats:
+        print(f"  source           {s.source_stats}")
+    ended = {"": "end of input", "SIGINT": "Ctrl-C"}.get(s.stopped_by, s.stopped_by)
+    print(f"  ended by         {ended}; rest pose {'sent' if s.rest_sent else 'NOT sent (link down)'}")
     for i, lo, hi in zip(s.servo_ids, s.servo_min, s.servo_max, strict=True):
         fin = (s.final_positions or {}).get(str(i))
         end = f", controller at {fin[0]:.1f} (rest {fin[1]:.1f})" if fin else ""
@@ -220,7 +276,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         seq = load_recording(args.input, args.format)
         summary = live(args, args.port, replay(seq, args.speed), len(seq), seq.source, args.quiet)
     print_summary(summary, args.port)
-    return 0
+    return exit_status(summary)
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -243,7 +299,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
         page = write_report(Path(args.report))
         print(f"  report           {page}")
-    return 0
+    return exit_status(summary)
 
 
 def register(sub: Any) -> None:
@@ -262,6 +318,7 @@ def register(sub: Any) -> None:
     p.add_argument("--json", default=None, help="write the summary as JSON")
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.add_argument("--settle", type=float, default=8.0, help="seconds to wait for the servos to reach rest")
+    add_link_options(p)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("run", help="drive a serial port from a recording (real timing) or a live source")
@@ -275,4 +332,5 @@ def register(sub: Any) -> None:
     p.add_argument("--speed", type=float, default=1.0, help="playback speed, 0 = as fast as possible")
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--settle", type=float, default=0.5, help="seconds to wait for the servos to reach rest")
+    add_link_options(p)
     p.set_defaults(func=cmd_run)

@@ -19,6 +19,8 @@ from typing import Any
 
 from telearm.errors import ParameterError
 from telearm.filters import FILTERS, filter_class, make_filter, make_joint_smoother, smoothing_label
+from telearm.links.base import Link
+from telearm.links.open import open_link
 from telearm.pipeline import Pipeline
 from telearm.servo import load_robot
 from telearm.vectorize import make_vectorizer
@@ -180,6 +182,44 @@ def add_pipeline_options(p: argparse.ArgumentParser) -> None:
     add_filter_options(p)
 
 
+def add_link_options(p: argparse.ArgumentParser) -> None:
+    """The serial-link safety options every live command takes (what :func:`open_live_link` reads)."""
+    p.add_argument(
+        "--watchdog-ms", type=_watchdog_ms, default=500, metavar="MS",
+        help="switch the controller's command watchdog on at start: if the host dies, the controller stops "
+        "the servos after this long without a move (0: off; default: %(default)s; SSC-32/Maestro have none)",
+    )  # fmt: skip
+    p.add_argument(
+        "--handshake", type=float, default=1.0, metavar="S",
+        help="seconds to wait for the controller's answer to a status query at open (default: %(default)s)",
+    )  # fmt: skip
+
+
+def _watchdog_ms(text: str) -> int:
+    try:
+        ms = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"watchdog must be whole milliseconds, got {text!r}") from None
+    if not 0 <= ms <= 60000:
+        raise argparse.ArgumentTypeError(f"watchdog must be 0..60000 ms, got {ms}")
+    return ms
+
+
+def open_live_link(port: str, args: argparse.Namespace, pipe: Pipeline) -> Link:
+    """The serial link of a live command: the pipeline's protocol, a handshake, the command watchdog at start
+    and the rest pose as the safe state it resends after a reconnect."""
+    return open_link(
+        port,
+        args.baud,
+        pipe.protocol,
+        [int(i) for i in pipe.map.ids],
+        checksum=pipe.robot.checksum,
+        handshake_s=getattr(args, "handshake", 1.0),
+        watchdog_ms=getattr(args, "watchdog_ms", 500) or None,
+        safe_state=pipe.shutdown_bytes,
+    )
+
+
 def positive_baud(text: str) -> int:
     """``--baud``: a positive whole number of bits per second."""
     try:
@@ -193,6 +233,7 @@ def positive_baud(text: str) -> int:
 
 __all__: Sequence[str] = [
     "DEFAULT_FILTER", "DEFAULT_JOINT_FILTER", "DEFAULT_ROBOT", "EVAL_DEFAULT_FILTER", "ParamValue", "PipelineSpec",
-    "add_filter_options", "add_pipeline_options", "build_pipeline", "check_filter_params", "parse_params",
-    "parse_value", "positive_baud", "resolve_smoothing", "robot_path", "spec_from_args",
+    "add_filter_options", "add_link_options", "add_pipeline_options", "build_pipeline", "check_filter_params",
+    "open_live_link", "parse_params", "parse_value", "positive_baud", "resolve_smoothing", "robot_path",
+    "spec_from_args",
 ]  # fmt: skip
