@@ -94,10 +94,15 @@ def test_a_killed_host_leaves_the_firmware_to_stop_the_servos(built: None, elf: 
                 chunk = port.readline()
                 assert chunk, "no EVT TIMEOUT from the firmware"
                 evt += chunk
-            log = session.log()
+            deadline = time.monotonic() + 10
+            while True:  # the log is flushed every simulated millisecond: wait for it to show the event
+                log = session.log()
+                tx = [(e.cycle, e.byte) for e in log.uart if e.direction == "T"]
+                text = bytes(b for _, b in tx)
+                if b"EVT TIMEOUT\n" in text or time.monotonic() > deadline:
+                    break
+                time.sleep(0.02)
             rx_lf = [e.cycle for e in log.uart if e.direction == "R" and e.byte == 0x0A]
-            tx = [(e.cycle, e.byte) for e in log.uart if e.direction == "T"]
-            text = bytes(b for _, b in tx)
             fired = tx[text.rindex(b"EVT TIMEOUT\n") + len("EVT TIMEOUT\n") - 1][0]
             last_move = max(c for c in rx_lf if c < fired)
             delay_ms = (fired - last_move) / MS
@@ -116,3 +121,86 @@ def test_a_killed_host_leaves_the_firmware_to_stop_the_servos(built: None, elf: 
             reply = port.readline().decode().split()
             states = {entry.split(":")[3] for entry in reply[1:]}
             assert states == ({"D"} if elf == "detach" else {"A"}), reply
+
+
+RECORDING = ROOT / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
+
+
+def _received_lines(session: avr.AvrSession) -> list[bytes]:
+    data = bytes(e.byte for e in session.log().uart if e.direction == "R")
+    return [ln for ln in data.split(b"\n") if ln]
+
+
+def _telearm_run(pty: str, *extra: str) -> subprocess.Popen[str]:
+    return subprocess.Popen(
+        [sys.executable, "-m", "telearm.cli", "run", "--input", str(RECORDING), "--port", pty,
+         "--speed", "0.5", "--quiet", "--handshake", "20", *extra],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+    )  # fmt: skip
+
+
+def _wait_moves(session: avr.AvrSession, host: subprocess.Popen[str], n: int) -> None:
+    deadline = time.monotonic() + 60
+    while sum(1 for ln in _received_lines(session) if ln.startswith(b"<1,")) < n:
+        assert host.poll() is None, host.communicate()
+        assert time.monotonic() < deadline, "the firmware never got the moves"
+        time.sleep(0.05)
+
+
+def test_sigterm_of_telearm_run_sends_the_rest_line_to_the_firmware(built: None) -> None:
+    from telearm.servo import load_robot
+
+    robot = load_robot(ROOT / "robots" / "telebot.toml")
+    with avr.avr_session() as session:
+        host = _telearm_run(session.pty, "--watchdog-ms", "500")
+        try:
+            _wait_moves(session, host, 20)
+            host.send_signal(signal.SIGTERM)
+            out, err = host.communicate(timeout=60)
+        finally:
+            if host.poll() is None:
+                host.kill()
+                host.wait()
+        assert host.returncode == 0 and "Traceback" not in err, err
+        assert "ended by         SIGTERM; rest pose sent" in out, out
+        deadline = time.monotonic() + 10
+        lines = _received_lines(session)
+        while lines[-1:] != [b"<W,0>"] and time.monotonic() < deadline:  # the log lags the simulation a little
+            time.sleep(0.02)
+            lines = _received_lines(session)
+        assert lines[0] == b"<?>" and lines[1] == b"<W,500>"  # the handshake, then the watchdog on
+        rest = b"".join(f"<{s.id},{s.rest:.1f},{round(robot.rest_speed)}>".encode() for s in robot.servos)
+        assert lines[-2:] == [rest, b"<W,0>"], lines[-3:]
+        with serial.Serial(session.pty, 115200, timeout=10) as port:
+            port.reset_input_buffer()
+            port.write(encode_status())
+            reply = port.readline().decode()
+            while not reply.startswith("POS"):
+                reply = port.readline().decode()
+        targets = {int(e.split(":")[0]): float(e.split(":")[2]) for e in reply.split()[1:]}
+        assert targets == {s.id: s.rest for s in robot.servos}, reply
+
+
+def test_sigkill_of_telearm_run_lets_the_firmware_detach(built: None) -> None:
+    with avr.avr_session(DETACH_ELF) as session:
+        host = _telearm_run(session.pty, "--watchdog-ms", "300")
+        try:
+            _wait_moves(session, host, 20)
+            os.kill(host.pid, signal.SIGKILL)
+            host.wait(timeout=10)
+        finally:
+            if host.poll() is None:
+                host.kill()
+                host.wait()
+        with serial.Serial(session.pty, 115200, timeout=10) as port:
+            buf = b""
+            while b"EVT TIMEOUT\n" not in buf:
+                chunk = port.readline()
+                assert chunk, f"no EVT TIMEOUT: {buf[-200:]!r}"
+                buf += chunk
+            port.write(encode_status())
+            reply = port.readline().decode()
+            while not reply.startswith("POS"):
+                reply = port.readline().decode()
+        assert {e.split(":")[3] for e in reply.split()[1:]} == {"D"}, reply
+        assert b"<W,0>" not in b"\n".join(_received_lines(session))  # it really died without a goodbye

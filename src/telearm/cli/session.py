@@ -17,11 +17,20 @@ from typing import Any
 
 import numpy as np
 
-from telearm.cli.options import PipelineSpec, add_pipeline_options, build_pipeline, positive_baud, spec_from_args
+from telearm.cli.options import (
+    PipelineSpec,
+    add_link_options,
+    add_pipeline_options,
+    build_pipeline,
+    open_live_link,
+    positive_baud,
+    spec_from_args,
+)
 from telearm.errors import ParameterError
 from telearm.links.base import Link
-from telearm.links.open import open_link
+from telearm.links.serial_link import SerialLink
 from telearm.pipeline import FrameResult, LiveSummary, Pipeline, run_live
+from telearm.shutdown import graceful_signals
 from telearm.skeleton import Skeleton
 from telearm.sources import SOURCE_SPECS, load_recording, open_source
 from telearm.sources.base import LiveSource, Source
@@ -71,15 +80,14 @@ def record_frame(writer: SessionWriter, r: FrameResult) -> None:
 
 
 @contextlib.contextmanager
-def _link(port: str | None, baud: int, pipe: Pipeline) -> Iterator[tuple[Link, str]]:
-    ids = [int(i) for i in pipe.map.ids]
-    if port:
-        with open_link(port, baud, pipe.protocol, ids) as link:
-            yield link, port
+def _link(args: argparse.Namespace, pipe: Pipeline) -> Iterator[tuple[Link, str]]:
+    if args.port:
+        with open_live_link(args.port, args, pipe) as link:
+            yield link, args.port
         return
     from telearm.links.emulator import emulated_controller
 
-    with emulated_controller() as (path, _ctl), open_link(path, baud, pipe.protocol, ids) as link:
+    with emulated_controller() as (path, _ctl), open_live_link(path, args, pipe) as link:
         yield link, "emulated controller"
 
 
@@ -100,7 +108,9 @@ def _session(
     }
     with contextlib.ExitStack() as stack:
         writer = stack.enter_context(SessionWriter(out, meta)) if out else None
-        link, name = stack.enter_context(_link(args.port, args.baud, pipe))
+        signals = stack.enter_context(graceful_signals())  # SIGTERM/SIGHUP: rest, close, as Ctrl-C
+        link, name = stack.enter_context(_link(args, pipe))
+        status.link = link
         flag = stack.enter_context(_graceful_interrupt(source))
 
         def on_frame(r: FrameResult, s: LiveSummary) -> None:
@@ -121,13 +131,16 @@ def _session(
         f"{summary.frames} frames ({summary.tracked_frames} tracked), {summary.bytes_sent} bytes to {name}; "
         + (f"latency median {np.median(lat):.1f} ms, p99 {np.percentile(lat, 99):.1f} ms; " if len(lat) else "")
         + f"held {summary.counters.held}, rested {summary.counters.rested}, clamped {summary.counters.clamped}"
-        + (", stopped by Ctrl-C" if flag[0] or summary.interrupted else "")
+        + (", stopped by Ctrl-C" if flag[0] or (summary.interrupted and not signals) else "")
+        + (f", stopped by {signal.Signals(signals[0]).name}" if signals else "")
     )
+    link_line = f"link: {link.status().line()}; " if isinstance(link, SerialLink) else ""
+    print(f"{link_line}rest pose {'sent' if summary.rest_sent else 'NOT sent (link down)'}")
     if stopped:
         print(f"dropped datagrams: {dict(stopped)}")
     if out:
         print(f"session written to {out}")
-    return 0
+    return 0 if summary.rest_sent else 3  # docs/safety.md: exit status
 
 
 def _pipeline(args: argparse.Namespace) -> tuple[PipelineSpec, Pipeline]:
@@ -197,6 +210,7 @@ def _pipeline_options(p: argparse.ArgumentParser) -> None:
     add_pipeline_options(p)
     p.add_argument("--port", default=None, help="serial port (default: an emulated controller on a pty)")
     p.add_argument("--baud", type=positive_baud, default=115200)
+    add_link_options(p)
     p.add_argument("--quiet", action="store_true", help="no live status line")
 
 
