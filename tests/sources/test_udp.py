@@ -224,7 +224,8 @@ def test_sender_clock_places_frames_on_the_receivers_clock() -> None:
     with pytest.raises(FrameError) as e:
         clock.place(1e9, 10.35)
     assert e.value.reason == "time_leap"
-    assert clock.place(5000.6, 10.4) == pytest.approx(10.3)  # 0.1 s on from the last local time
+    # 0.1 s on from the last local time would be 10.3: a sender slower than the receiver lags at most 20 ms
+    assert clock.place(5000.6, 10.4) == pytest.approx(10.38)
     assert clock.resyncs == 0
 
 

@@ -6,9 +6,10 @@ duplicate key, another schema version, unknown joints, non-finite or out-of-rang
 goes back or leaps ahead is counted by reason in :attr:`UdpSource.dropped` and dropped; the loop goes on.
 
 Time: the sender's ``t`` only orders frames and spaces them. Every frame is re-stamped on the receiver's
-monotonic clock (the sender's steps, never ahead of the receiver's now), so a hostile or broken clock
-cannot freeze the pipeline's hold/rest timers. A sender whose clock restarts (a tracker run twice) or jumps
-is resynchronised after a few consistent frames, counted in :attr:`UdpSource.resyncs` and logged.
+monotonic clock (the sender's steps, at most 20 ms behind the receiver's now and never ahead of it), so a
+hostile or broken clock cannot freeze the pipeline's hold/rest timers. A sender whose clock restarts (a
+tracker run twice) or jumps is resynchronised after a few consistent frames, counted in
+:attr:`UdpSource.resyncs` and logged.
 
 Load: each time the consumer asks for a frame the source empties the socket and decodes only the newest
 datagrams, so a flood never leaves the servos on stale frames; the skipped ones count as ``superseded``.
@@ -186,13 +187,16 @@ class SenderClock:
 
     A frame belongs to the current sender session when its ``t`` moved forward, and by at most ``max_leap``
     seconds more than the receiver's clock did since the session's last frame. Its local time advances by
-    the sender's step but never past the receiver's now. A frame outside the session is dropped; once
-    ``confirm`` such frames in a row agree with each other (a restarted sender, a clock that was reset)
-    and none of the current session came between, the session restarts on them.
+    the sender's step (so network jitter does not reach the filter) but stays within ``max_lag`` seconds
+    before the receiver's now and never after it (so the hold/rest timers measure real time). A frame
+    outside the session is dropped; once ``confirm`` such frames in a row agree with each other (a
+    restarted sender, a clock that was reset) and none of the current session came between, the session
+    restarts on them.
     """
 
-    def __init__(self, max_leap: float = 1.0, confirm: int = 3) -> None:
+    def __init__(self, max_leap: float = 1.0, confirm: int = 3, max_lag: float = 0.02) -> None:
         self.max_leap = max_leap
+        self.max_lag = max_lag
         self.confirm = confirm
         self.resyncs = 0
         self.sender_t: float | None = None  # the sender's t of the newest accepted frame
@@ -219,7 +223,7 @@ class SenderClock:
             return self._start(t, now)
         if self._follows(t, now, self.sender_t, self._now):
             self._candidate = None
-            local = min(self.local_t + (t - self.sender_t), now)
+            local = min(max(self.local_t + (t - self.sender_t), now - self.max_lag), now)
             self.sender_t, self._now = t, now
             return self._next_local(local)
         if not newest:
@@ -254,8 +258,9 @@ class UdpSource:
     """Iterate the skeletons arriving on a UDP port; :meth:`stop` (from any thread) ends the iteration.
 
     Frames carry the receiver's monotonic time (see the module docstring); :attr:`sender_time` is the
-    sender's ``t`` of the newest accepted one. ``timeout`` seconds without a good frame, once frames have
-    come, yields an untracked frame, then one every ``idle_period`` (default ``min(timeout, 0.05)``), so a
+    sender's ``t`` of the newest accepted one. ``timeout`` seconds without a good frame (default 0.2: the
+    servos hold within 200 ms, well inside the controller's command watchdog), once frames have come,
+    yields an untracked frame, then one every ``idle_period`` (default ``min(timeout, 0.05)``), so a
     live loop notices tracking loss and rests on time; ``idle_frames=False`` just keeps waiting.
     ``stop_after`` ends the iteration after that many seconds without a good frame (None: never).
     """
@@ -264,7 +269,7 @@ class UdpSource:
         self,
         host: str = "127.0.0.1",
         port: int = 9000,
-        timeout: float = 0.5,
+        timeout: float = 0.2,
         max_bytes: int = MAX_DATAGRAM,
         idle_frames: bool = True,
         stop_after: float | None = None,
