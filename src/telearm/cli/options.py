@@ -22,6 +22,7 @@ from telearm.filters import FILTERS, filter_class, make_filter, make_joint_smoot
 from telearm.links.base import Link
 from telearm.links.open import open_link
 from telearm.pipeline import Pipeline
+from telearm.protocols import make_protocol
 from telearm.servo import load_robot
 from telearm.vectorize import make_vectorizer
 
@@ -207,7 +208,16 @@ def _watchdog_ms(text: str) -> int:
 
 def open_live_link(port: str, args: argparse.Namespace, pipe: Pipeline) -> Link:
     """The serial link of a live command: the pipeline's protocol, a handshake, the command watchdog at start
-    and the rest pose as the safe state it resends after a reconnect."""
+    and the rest pose as the safe state it resends after a reconnect.
+
+    The safe state is encoded by a fresh protocol object: a controller that was unplugged lost its state,
+    and a stateful encoder (the Maestro's speed cache) would otherwise leave out what it thinks was sent.
+    """
+
+    def safe_state() -> bytes:
+        fresh = make_protocol(pipe.robot.protocol, pipe.robot.model)
+        return fresh.encode(pipe.safety.rest_commands(), pipe.robot.checksum)
+
     return open_link(
         port,
         args.baud,
@@ -216,7 +226,7 @@ def open_live_link(port: str, args: argparse.Namespace, pipe: Pipeline) -> Link:
         checksum=pipe.robot.checksum,
         handshake_s=getattr(args, "handshake", 1.0),
         watchdog_ms=getattr(args, "watchdog_ms", 500) or None,
-        safe_state=pipe.shutdown_bytes,
+        safe_state=safe_state,
     )
 
 
