@@ -31,3 +31,14 @@ def test_lost_arm_is_shown_as_lost() -> None:
     s = LiveSummary(frames=3)
     line = status.line(frame(0.0), s)
     assert "L lost" in line and "R  90.0" in line
+
+
+def test_the_status_line_shows_the_links_state() -> None:
+    from telearm.links.emulator import emulated_controller
+    from telearm.links.serial_link import SerialLink
+
+    with emulated_controller() as (port, _ctl), SerialLink(port) as link:
+        status = LiveStatus(0, None, quiet=True, link=link)
+        r = frame(1.0)
+        status(r, LiveSummary(frames=1))
+        assert status.line(r, LiveSummary(frames=1)).endswith("link connected, dropped 0")

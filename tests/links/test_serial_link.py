@@ -181,3 +181,36 @@ def test_writing_from_the_loop_never_blocks_on_a_controller_that_stopped_reading
         link.close()
         os.close(master)
         os.close(slave)
+
+
+def test_telearm_run_survives_a_pulled_cable(tmp_path: Path) -> None:
+    """The whole command: the cable is pulled mid-run and plugged in again; no traceback, the run goes on,
+    the new controller gets the watchdog and the rest pose first, then frames, and the summary says so."""
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    recording = root / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
+    with cable(tmp_path) as c:
+        first = c.plug()
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "telearm.cli", "run", "--input", str(recording), "--port", str(c.path),
+             "--speed", "0.5", "--quiet"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=root,
+        )  # fmt: skip
+        try:
+            assert wait_for(lambda: first.lines_ok >= 10, timeout=60), proc.poll()
+            c.unplug()
+            time.sleep(0.5)
+            second = c.plug()
+            assert wait_for(lambda: second.watchdog_ms == 500, timeout=30), proc.poll()
+            assert wait_for(lambda: second.lines_ok >= 10, timeout=30), proc.poll()
+            assert proc.poll() is None, "the run ended with the cable"
+            out, err = proc.communicate(timeout=60)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+                proc.wait()
+    assert proc.returncode == 0 and "Traceback" not in err, err
+    assert "1 lost, 1 reconnected" in out and "rest pose sent" in out, out
+    assert "lost" in err and "back after" in err and "safe state sent" in err  # the log's warnings

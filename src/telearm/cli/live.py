@@ -140,7 +140,8 @@ def live(
     stopped_by = ""
     final: Reply | None = None
     # SIGTERM/SIGHUP end the run as Ctrl-C does: rest pose, watchdog off, port closed (docs/safety.md).
-    with graceful_signals() as signals, open_live_link(port, args, pipe) as link:
+    # Installed once the link is open: a signal during the handshake ends the process before any move.
+    with open_live_link(port, args, pipe) as link, graceful_signals() as signals:
         status = LiveStatus(total, frames_in, quiet, link=link)
 
         def on_frame(r: FrameResult, s: LiveSummary) -> None:

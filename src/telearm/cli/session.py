@@ -108,8 +108,8 @@ def _session(
     }
     with contextlib.ExitStack() as stack:
         writer = stack.enter_context(SessionWriter(out, meta)) if out else None
-        signals = stack.enter_context(graceful_signals())  # SIGTERM/SIGHUP: rest, close, as Ctrl-C
         link, name = stack.enter_context(_link(args, pipe))
+        signals = stack.enter_context(graceful_signals())  # SIGTERM/SIGHUP: rest, close, as Ctrl-C
         status.link = link
         flag = stack.enter_context(_graceful_interrupt(source))
 
