@@ -214,3 +214,14 @@ def test_telearm_run_survives_a_pulled_cable(tmp_path: Path) -> None:
     assert proc.returncode == 0 and "Traceback" not in err, err
     assert "1 lost, 1 reconnected" in out and "rest pose sent" in out, out
     assert "lost" in err and "back after" in err and "safe state sent" in err  # the log's warnings
+
+
+def test_the_watchdog_is_armed_with_the_first_frame_not_at_open() -> None:
+    """Waiting for the first input (a tracker not started yet) must not trip the controller's watchdog."""
+    with emulated_controller() as (port, ctl), SerialLink(port, watchdog_ms=100) as link:
+        time.sleep(0.3)  # three watchdog periods without a frame
+        assert ctl.watchdog_ms == 0 and ctl.timeouts == 0 and link.counts["EVT TIMEOUT"] == 0
+        link.write_frame(line(45.0))
+        assert wait_for(lambda: ctl.watchdog_ms == 100 and ctl.snapshot()[1].target == 45.0)
+        # and now it does what it is for: no more frames, the controller times out by itself
+        assert wait_for(lambda: ctl.timeouts == 1 and link.counts["EVT TIMEOUT"] == 1)

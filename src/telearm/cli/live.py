@@ -174,7 +174,7 @@ def live(
         tracked_frames=summary.tracked_frames,
         duration_s=float(summary.last_t - summary.first_t) if summary.frames else 0.0,
         interrupted=summary.interrupted,
-        bytes_sent=summary.bytes_sent,
+        bytes_sent=int(link_status.get("bytes_written", summary.bytes_sent)),  # what reached the wire
         bytes_per_frame=per_frame,
         link_share_at_30fps=per_frame * 30 * 10 / args.baud,  # 10 bits per byte at 8N1
         cost_us_median=_percentile_us(summary.cost_s, 50),

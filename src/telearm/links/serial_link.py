@@ -13,9 +13,10 @@
   handshake, resends the command watchdog and then a safe state (``safe_state()``, e.g. the rest pose),
   and says so in :meth:`status` and the log. While it is lost nothing reaches the servos: the controller
   holds, or its command watchdog detaches or holds them.
-* **Command watchdog.** ``watchdog_ms`` switches the controller's command watchdog on at open and on
-  every reconnect, so if the host dies the controller stops on its own; :meth:`finish` sends the final
-  line (the rest pose) and switches it off again. Protocols without one say so in the status.
+* **Command watchdog.** ``watchdog_ms`` switches the controller's command watchdog on just before the first
+  frame and again on every reconnect, so if the host dies the controller stops on its own;
+  :meth:`finish` sends the final line (the rest pose) and switches it off again. Protocols without one
+  say so in the status.
 
 Replies are read on a background thread and counted (OK, ERR by code, EVT) for the loop's status. The link
 carries bytes; what a reply line means is the protocol's business, so it takes its parser (and its status
@@ -140,9 +141,9 @@ class SerialLink:
         self._port = self._open()  # raises LinkError: nothing is started for a link that never opened
         self.state = CONNECTED
         self._generation = 0
-        watchdog = self._watchdog_line()
-        if watchdog:
-            self._control.append(watchdog)
+        # The watchdog goes out just before the first frame: armed earlier, it would fire while the loop
+        # waits for its first input (a tracker not started yet) and report a timeout nobody caused.
+        self._armed = False
         self._reader = threading.Thread(target=self._read_loop, name=f"serial-reader {port}", daemon=True)
         self._writer = threading.Thread(target=self._write_loop, name=f"serial-writer {port}", daemon=True)
         self._reader.start()
@@ -223,6 +224,11 @@ class SerialLink:
         with self._cond:
             if self.state == CLOSED:
                 raise LinkError(f"serial port {self.name} is closed")
+            if not self._armed:
+                self._armed = True
+                watchdog = self._watchdog_line()
+                if watchdog:
+                    self._control.append(watchdog)
             if self._pending is not None:
                 self.frames_dropped += 1
             self._pending = data
@@ -329,26 +335,36 @@ class SerialLink:
         except LinkError as e:
             self.retry_error = str(e)
             return False
+        # A controller that was driven gets the watchdog and the safe state before anything else; one that was
+        # never driven stays as it powered up (detached) until the first frame arms it.
         first: list[bytes] = []
-        watchdog = self._watchdog_line()
+        with self._cond:
+            driven = self._armed
+        watchdog = self._watchdog_line() if driven else None
         if watchdog:
             first.append(watchdog)
-        if self.safe_state is not None:
-            first.append(self.safe_state())
+        safe = self.safe_state if driven else None
+        if safe is not None:
+            first.append(safe())
         with self._cond:
             self._port = port
             self.state = CONNECTED
             self.reconnects += 1
-            if self.safe_state is not None and self._pending is not None:
+            if safe is not None and self._pending is not None:
                 self._pending = None  # the safe state goes first; the next frame follows it
                 self.frames_dropped += 1
             self._control.extendleft(reversed(first))
             self._last_answer = time.monotonic()
             self._cond.notify_all()
+        if not driven:
+            what = "nothing was driven yet: left as it powered up"
+        elif safe is None:
+            what = "no safe state configured"
+        else:
+            what = "safe state sent"
         log.warning(
             "serial port %s back after %.1f s: handshake %s, %s",
-            self.name, time.monotonic() - self._lost_at, self.handshake,
-            "safe state sent" if self.safe_state is not None else "no safe state configured",
+            self.name, time.monotonic() - self._lost_at, self.handshake, what,
         )  # fmt: skip
         return True
 
