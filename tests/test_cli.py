@@ -32,7 +32,7 @@ def test_demo_runs_end_to_end_and_its_summary_is_sane(tmp_path: Path, capsys: py
     assert link["frames_sent"] + link["frames_dropped"] == s["frames"] and link["frames_sent"] > 0
     assert s["replies"].get("OK") == link["frames_sent"] + 3
     assert not any(k.startswith("ERR") for k in s["replies"])
-    assert link["watchdog"] == "500 ms" and link["handshake"].startswith("ok (8 channels")
+    assert link["watchdog"] == "400 ms" and link["handshake"].startswith("ok (8 channels")
     assert s["rest_sent"] and s["stopped_by"] == ""
     for (lo, hi), smin, smax in zip(s["limits"], s["servo_min"], s["servo_max"], strict=True):
         assert lo <= smin and smax <= hi  # nothing out of range was sent

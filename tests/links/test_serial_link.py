@@ -203,7 +203,7 @@ def test_telearm_run_survives_a_pulled_cable(tmp_path: Path) -> None:
             c.unplug()
             time.sleep(0.5)
             second = c.plug()
-            assert wait_for(lambda: second.watchdog_ms == 500, timeout=30), proc.poll()
+            assert wait_for(lambda: second.watchdog_ms == 400, timeout=30), proc.poll()
             assert wait_for(lambda: second.lines_ok >= 10, timeout=30), proc.poll()
             assert proc.poll() is None, "the run ended with the cable"
             out, err = proc.communicate(timeout=60)

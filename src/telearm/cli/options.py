@@ -186,7 +186,7 @@ def add_pipeline_options(p: argparse.ArgumentParser) -> None:
 def add_link_options(p: argparse.ArgumentParser) -> None:
     """The serial-link safety options every live command takes (what :func:`open_live_link` reads)."""
     p.add_argument(
-        "--watchdog-ms", type=_watchdog_ms, default=500, metavar="MS",
+        "--watchdog-ms", type=_watchdog_ms, default=400, metavar="MS",
         help="switch the controller's command watchdog on at start: if the host dies, the controller stops "
         "the servos after this long without a move (0: off; default: %(default)s; SSC-32/Maestro have none)",
     )  # fmt: skip
@@ -225,7 +225,7 @@ def open_live_link(port: str, args: argparse.Namespace, pipe: Pipeline) -> Link:
         [int(i) for i in pipe.map.ids],
         checksum=pipe.robot.checksum,
         handshake_s=getattr(args, "handshake", 1.0),
-        watchdog_ms=getattr(args, "watchdog_ms", 500) or None,
+        watchdog_ms=getattr(args, "watchdog_ms", 400) or None,
         safe_state=safe_state,
     )
 
