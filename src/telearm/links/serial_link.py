@@ -347,6 +347,10 @@ class SerialLink:
         if safe is not None:
             first.append(safe())
         with self._cond:
+            if self._stop.is_set():  # closed while reopening: do not bring a closed link back
+                with contextlib.suppress(Exception):
+                    port.close()
+                return False
             self._port = port
             self.state = CONNECTED
             self.reconnects += 1
