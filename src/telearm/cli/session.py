@@ -134,7 +134,7 @@ def _session(
         + (", stopped by Ctrl-C" if flag[0] or (summary.interrupted and not signals) else "")
         + (f", stopped by {signal.Signals(signals[0]).name}" if signals else "")
     )
-    link_line = f"link: {link.status().line()}; " if isinstance(link, SerialLink) else ""
+    link_line = f"{link.status().line()}; " if isinstance(link, SerialLink) else ""
     print(f"{link_line}rest pose {'sent' if summary.rest_sent else 'NOT sent (link down)'}")
     if stopped:
         print(f"dropped datagrams: {dict(stopped)}")
