@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import signal
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import asdict, dataclass, field
@@ -154,13 +155,16 @@ def live(
             stop = getattr(frames_in, "stop", None)
             if callable(stop):
                 stop()
-        status.end()
         if summary.interrupted:
             stopped_by = signal_name(signals)
-        if not signals:  # after SIGTERM, exit at once: the controller finishes the rest move by itself
-            with contextlib.suppress(Terminated):
+        # The rest pose is on its way; a signal from here on only cuts the wait for the servos short.
+        with contextlib.suppress(Terminated):
+            status.end()
+            if not signals:  # after SIGTERM, exit at once: the controller finishes the rest move by itself
                 final = _settle(link, args.settle)
                 time.sleep(0.1)
+        if signals and not stopped_by:
+            stopped_by = signal_name(signals)
         link.replies()
         counts = dict(link.counts)
         link_status = asdict(link.status()) if isinstance(link, SerialLink) else {}
@@ -201,8 +205,6 @@ def live(
 
 def signal_name(received: list[int]) -> str:
     """What ended a run early: the first termination signal received, else Ctrl-C."""
-    import signal
-
     return signal.Signals(received[0]).name if received else "SIGINT"
 
 
