@@ -4,6 +4,7 @@ vanishes and comes back under the same name, as /dev/serial/by-id links do), and
 from __future__ import annotations
 
 import logging
+import math
 import os
 import threading
 import time
@@ -225,3 +226,16 @@ def test_the_watchdog_is_armed_with_the_first_frame_not_at_open() -> None:
         assert wait_for(lambda: ctl.watchdog_ms == 100 and ctl.snapshot()[1].target == 45.0)
         # and now it does what it is for: no more frames, the controller times out by itself
         assert wait_for(lambda: ctl.timeouts == 1 and link.counts["EVT TIMEOUT"] == 1)
+
+
+def test_the_link_measures_the_controllers_round_trip() -> None:
+    with emulated_controller() as (port, ctl), SerialLink(port) as link:
+        assert not math.isfinite(link.status().rtt_ms)  # nothing answered yet
+        for k in range(20):
+            link.write_frame(line(float(10 + k)))
+            time.sleep(0.01)
+        assert link.flush()
+        assert wait_for(lambda: ctl.lines_ok == link.status().frames_sent)
+        assert wait_for(lambda: math.isfinite(link.status().rtt_ms))
+        st = link.status()
+    assert st.rtt_ms > 0 and f"rtt {st.rtt_ms:.1f} ms" in st.line()

@@ -232,6 +232,7 @@ def print_summary(s: LiveResult, controller: str) -> None:
             f"  link             handshake {ln['handshake']}, watchdog {ln['watchdog']}, "
             f"{ln['frames_sent']} frames sent, {ln['frames_dropped']} dropped (newest kept), "
             f"{ln['disconnects']} lost, {ln['reconnects']} reconnected"
+            + (f", rtt median {ln['rtt_ms']:.1f} ms" if np.isfinite(ln["rtt_ms"]) else "")
         )
     if s.source_stats:
         print(f"  source           {s.source_stats}")

@@ -28,6 +28,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import statistics
 import threading
 import time
 from collections import Counter, deque
@@ -62,6 +63,9 @@ class LinkStatus:
     bytes_written: int
     last_error: str
     down_s: float
+    #: median time from a line leaving the host to the controller's answer, over the last 100 lines (ms;
+    #: NaN when the protocol sends no answers or none came yet)
+    rtt_ms: float = math.nan
 
     def line(self) -> str:
         text = f"link {self.state}"
@@ -69,6 +73,8 @@ class LinkStatus:
             text += f" {self.down_s:.1f}s (retrying)"
         if self.reconnects:
             text += f", reconnected {self.reconnects}x (safe state sent)"
+        if math.isfinite(self.rtt_ms):
+            text += f", rtt {self.rtt_ms:.1f} ms"
         return text + f", dropped {self.frames_dropped}"
 
 
@@ -132,6 +138,8 @@ class SerialLink:
         self._control: deque[bytes] = deque()
         self._pending: bytes | None = None
         self._in_flight = 0
+        self._sent_at: deque[float] = deque()  # when each unanswered line left, oldest first
+        self._rtt_s: deque[float] = deque(maxlen=100)
         self._last_answer = time.monotonic()
         self._credit = self._burst
         self._credit_t = time.monotonic()
@@ -243,6 +251,7 @@ class SerialLink:
             if now - self._last_answer >= self.reply_timeout_s:
                 self.reply_timeouts += 1  # a lost reply must not stall the link for good
                 self._in_flight = 0
+                self._sent_at.clear()
                 self._last_answer = now
             else:
                 wait = max(wait, min(0.05, self._last_answer + self.reply_timeout_s - now))
@@ -285,6 +294,8 @@ class SerialLink:
             with self._cond:
                 self._busy = False
                 self.bytes_written += len(data)
+                if self.protocol.answers_every_line:
+                    self._sent_at.extend([time.monotonic()] * data.count(b"\n"))
                 if is_frame:
                     self.frames_sent += 1
                 self._cond.notify_all()
@@ -323,6 +334,7 @@ class SerialLink:
             self.last_error = why
             self._lost_at = time.monotonic()
             self._in_flight = 0
+            self._sent_at.clear()
             port = self._port
             self._cond.notify_all()
         log.warning("serial port %s lost (%s): holding, retrying with back-off", self.name, why)
@@ -405,6 +417,8 @@ class SerialLink:
                 if reply.kind in _REPLY_KINDS:
                     self._in_flight = max(0, self._in_flight - 1)
                     self._last_answer = time.monotonic()
+                    if self._sent_at:
+                        self._rtt_s.append(self._last_answer - self._sent_at.popleft())
                     self._cond.notify_all()
                 self._replies.append(reply)
                 self.counts[reply.kind if reply.kind not in ("ERR", "EVT") else f"{reply.kind} {reply.code}"] += 1
@@ -453,6 +467,7 @@ class SerialLink:
             return LinkStatus(
                 self.state, self.name, self.baud, self.handshake, wd, self.disconnects, self.reconnects,
                 self.frames_sent, self.frames_dropped, self.bytes_written, self.last_error, down,
+                1e3 * statistics.median(self._rtt_s) if self._rtt_s else math.nan,
             )  # fmt: skip
 
     def close(self) -> None:
