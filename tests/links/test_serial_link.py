@@ -124,11 +124,13 @@ def test_a_pulled_cable_holds_retries_and_resends_a_safe_state(
             assert "lost" in link.status().line()
             second = c.plug()
             assert wait_for(lambda: link.status().reconnects == 1 and link.status().state == CONNECTED)
-            # The new controller got the watchdog and the safe state before anything else moved it.
-            assert wait_for(lambda: second.snapshot()[1].target == 90.0)
-            assert second.watchdog_ms == 400
-            snap = second.snapshot()
-            assert all(ch.target == 90.0 and ch.speed == 30.0 for ch in snap.values())
+            # The new controller got the watchdog and the safe state (attached, rest at the rest speed: a fresh
+            # controller's channels are detached at 90.0 with speed 0) before anything else moved it.
+            def rested() -> bool:
+                return all(ch.attached and ch.target == 90.0 and ch.speed == 30.0 for ch in second.snapshot().values())
+
+            assert wait_for(rested)
+            assert second.watchdog_ms == 400  # its line came before the safe state's
             assert "reconnected 1x (safe state sent)" in link.status().line()
             link.write_frame(line(45.0))
             assert wait_for(lambda: second.snapshot()[8].target == 45.0)
