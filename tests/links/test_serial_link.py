@@ -127,7 +127,8 @@ def test_a_pulled_cable_holds_retries_and_resends_a_safe_state(
             # The new controller got the watchdog and the safe state (attached, rest at the rest speed: a fresh
             # controller's channels are detached at 90.0 with speed 0) before anything else moved it.
             def rested() -> bool:
-                return all(ch.attached and ch.target == 90.0 and ch.speed == 30.0 for ch in second.snapshot().values())
+                snap = second.snapshot().values()
+                return all(ch.attached and ch.target == 90.0 and ch.speed == 30.0 for ch in snap)
 
             assert wait_for(rested)
             assert second.watchdog_ms == 400  # its line came before the safe state's
