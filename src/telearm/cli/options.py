@@ -19,7 +19,10 @@ from typing import Any
 
 from telearm.errors import ParameterError, TelearmError
 from telearm.filters import FILTERS, filter_class, make_joint_smoother, smoothing_label
+from telearm.links.base import Link
+from telearm.links.open import open_link
 from telearm.pipeline import Pipeline
+from telearm.protocols import make_protocol
 from telearm.servo import Robot, load_robot
 from telearm.vectorize import RETARGETERS, make_retargeter
 
@@ -216,6 +219,53 @@ def add_pipeline_options(p: argparse.ArgumentParser) -> None:
     add_filter_options(p)
 
 
+def add_link_options(p: argparse.ArgumentParser) -> None:
+    """The serial-link safety options every live command takes (what :func:`open_live_link` reads)."""
+    p.add_argument(
+        "--watchdog-ms", type=_watchdog_ms, default=400, metavar="MS",
+        help="switch the controller's command watchdog on at start: if the host dies, the controller stops "
+        "the servos after this long without a move (0: off; default: %(default)s; SSC-32/Maestro have none)",
+    )  # fmt: skip
+    p.add_argument(
+        "--handshake", type=float, default=1.0, metavar="S",
+        help="seconds to wait for the controller's answer to a status query at open (default: %(default)s)",
+    )  # fmt: skip
+
+
+def _watchdog_ms(text: str) -> int:
+    try:
+        ms = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"watchdog must be whole milliseconds, got {text!r}") from None
+    if not 0 <= ms <= 60000:
+        raise argparse.ArgumentTypeError(f"watchdog must be 0..60000 ms, got {ms}")
+    return ms
+
+
+def open_live_link(port: str, args: argparse.Namespace, pipe: Pipeline) -> Link:
+    """The serial link of a live command: the pipeline's protocol, a handshake, the command watchdog at start
+    and the rest pose as the safe state it resends after a reconnect.
+
+    The safe state is encoded by a fresh protocol object: a controller that was unplugged lost its state,
+    and a stateful encoder (the Maestro's speed cache) would otherwise leave out what it thinks was sent.
+    """
+
+    def safe_state() -> bytes:
+        fresh = make_protocol(pipe.robot.protocol, pipe.robot.model)
+        return fresh.encode(pipe.safety.rest_commands(), pipe.robot.checksum)
+
+    return open_link(
+        port,
+        args.baud,
+        pipe.protocol,
+        [int(i) for i in pipe.map.ids],
+        checksum=pipe.robot.checksum,
+        handshake_s=getattr(args, "handshake", 1.0),
+        watchdog_ms=getattr(args, "watchdog_ms", 400) or None,
+        safe_state=safe_state,
+    )
+
+
 def positive_baud(text: str) -> int:
     """``--baud``: a positive whole number of bits per second."""
     try:
@@ -229,7 +279,7 @@ def positive_baud(text: str) -> int:
 
 __all__: Sequence[str] = [
     "DEFAULT_FILTER", "DEFAULT_JOINT_FILTER", "DEFAULT_RETARGET", "DEFAULT_ROBOT", "EVAL_DEFAULT_FILTER",
-    "RETARGETERS", "ParamValue", "PipelineSpec", "add_filter_options", "add_pipeline_options",
-    "add_retarget_option", "build_pipeline", "check_filter_params", "parse_params", "parse_value",
-    "positive_baud", "resolve_retarget", "resolve_smoothing", "robot_path", "spec_from_args",
+    "RETARGETERS", "ParamValue", "PipelineSpec", "add_filter_options", "add_link_options", "add_pipeline_options",
+    "add_retarget_option", "build_pipeline", "check_filter_params", "open_live_link", "parse_params",
+    "parse_value", "positive_baud", "resolve_retarget", "resolve_smoothing", "robot_path", "spec_from_args",
 ]  # fmt: skip
