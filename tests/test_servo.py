@@ -149,3 +149,23 @@ def test_a_directory_or_an_unreadable_file_is_a_clear_error(tmp_path: Path) -> N
         with pytest.raises(RobotFileError) as e:
             load_robot(path)
         assert str(path) in str(e.value) and needle in str(e.value)
+
+
+def test_joint_channels_drive_servos_through_the_joint_drive():
+    robot = parse_robot(
+        {
+            "servo": [
+                {"id": 1, "angle": "a", "joint": "right.j1", "joint_zero": 180.0, "joint_scale": -1, "trim": 2},
+                {"id": 2, "angle": "b", "joint": "right.j2", "limits": [10.0, 170.0], "invert": True},
+            ]
+        }
+    )
+    by_joint = ServoMap(robot, ("right.j2", "right.j1"))
+    assert by_joint.by_joint
+    out, clamped = by_joint.apply(np.array([[100.0, 30.0], [-30.0, 0.0]]))
+    # servo 1: 180 - j1 + trim; servo 2: 90 + j2 (invert belongs to the paper's map), clamped to its limits
+    np.testing.assert_allclose(out, [[152.0, 170.0], [180.0, 60.0]])
+    np.testing.assert_array_equal(clamped, [[False, True], [True, False]])
+    by_angle = ServoMap(robot, ("a", "b"))  # the paper's path is unchanged
+    assert not by_angle.by_joint
+    np.testing.assert_allclose(by_angle.unclamped(np.array([30.0, 30.0])), [32.0, 150.0])

@@ -44,6 +44,11 @@ class ServoSpec:
     speed: float = 120.0
     rest: float = 90.0
     pulse_range_us: tuple[float, float] = (500.0, 2500.0)
+    #: The arm chain's joint this servo drives (``right.shoulder_pitch``), if any, and how:
+    #: ``servo = joint_zero + joint_scale * joint_degrees + trim`` (docs/kinematics.md).
+    joint: str | None = None
+    joint_zero: float = 90.0
+    joint_scale: float = 1.0
 
     def pulse_us(self, angle: float) -> float:
         """Servo degrees (0..180) to pulse width, as the controller does (docs/protocol.md)."""
@@ -78,21 +83,33 @@ class Robot:
 
 
 class ServoMap:
-    """Maps angle channels onto a robot's servos, vectorised over leading axes."""
+    """Maps angle channels onto a robot's servos, vectorised over leading axes.
+
+    When every servo names a ``joint`` and the channels are those joints (degrees), each servo is
+    ``joint_zero + joint_scale * joint + trim``; otherwise the channels are the paper's angles and each servo
+    is the paper's ``map()`` of its ``angle`` (with ``invert``). Limits clamp both.
+    """
 
     def __init__(self, robot: Robot, channels: tuple[str, ...]) -> None:
-        missing = [s.channel for s in robot.servos if s.channel not in channels]
-        if missing:
-            raise ValueError(f"robot {robot.name} needs angle channels {missing}, not among {channels}")
-        self.robot = robot
-        self.columns = np.array([channels.index(s.channel) for s in robot.servos])
         s = robot.servos
-        in_lo = np.array([x.input_range[0] for x in s])
-        in_hi = np.array([x.input_range[1] for x in s])
-        out_lo = np.array([x.servo_range[1] if x.invert else x.servo_range[0] for x in s])
-        out_hi = np.array([x.servo_range[0] if x.invert else x.servo_range[1] for x in s])
-        self._scale = (out_hi - out_lo) / (in_hi - in_lo)
-        self._offset = out_lo - in_lo * self._scale + np.array([x.trim for x in s])
+        self.by_joint = all(x.joint is not None and x.joint in channels for x in s)
+        trim = np.array([x.trim for x in s])
+        if self.by_joint:
+            self.columns = np.array([channels.index(str(x.joint)) for x in s])
+            self._scale = np.array([x.joint_scale for x in s])
+            self._offset = np.array([x.joint_zero for x in s]) + trim
+        else:
+            missing = [x.channel for x in s if x.channel not in channels]
+            if missing:
+                raise ValueError(f"robot {robot.name} needs angle channels {missing}, not among {channels}")
+            self.columns = np.array([channels.index(x.channel) for x in s])
+            in_lo = np.array([x.input_range[0] for x in s])
+            in_hi = np.array([x.input_range[1] for x in s])
+            out_lo = np.array([x.servo_range[1] if x.invert else x.servo_range[0] for x in s])
+            out_hi = np.array([x.servo_range[0] if x.invert else x.servo_range[1] for x in s])
+            self._scale = (out_hi - out_lo) / (in_hi - in_lo)
+            self._offset = out_lo - in_lo * self._scale + trim
+        self.robot = robot
         self.lower = np.array([x.limits[0] for x in s])
         self.upper = np.array([x.limits[1] for x in s])
         self.ids = np.array([x.id for x in s])
@@ -161,7 +178,7 @@ _SERVO_KEYS = {
 _DEFAULT_KEYS = _SERVO_KEYS - {"id", "name", "angle", "joint"}
 _ROBOT_KEYS = {"name", "protocol", "model", "baud", "checksum"}
 _SAFETY_KEYS = {"rest_after_s", "rest_speed"}
-_SECTIONS = {"robot", "safety", "defaults", "servo", "arm"}  # [arm.*]: the arm chains (kinematics, issue 12)
+_SECTIONS = {"robot", "safety", "defaults", "servo", "arm", "urdf"}  # [arm.*], [urdf]: kinematics (issue 12)
 
 
 def _check_keys(file: str, where: str, table: Any, allowed: set[str]) -> dict[str, Any]:
@@ -193,6 +210,24 @@ def _protocol(file: str, head: dict[str, Any]) -> tuple[str, str | None, WirePro
         return protocol, model, make_protocol(protocol, model)
     except ValueError as e:
         raise RobotFileError(f"{file}: [robot]: {e}") from None
+
+
+def _joint_keys(file: str, where: str, raw: dict[str, Any], merged: dict[str, Any]) -> dict[str, Any]:
+    """The servo's joint drive (``joint``; ``joint_zero``, ``joint_scale`` also from ``[defaults]``); the chain
+    itself is kinematics'."""
+    if "joint" not in raw:
+        stray = sorted({"joint_zero", "joint_scale"} & set(raw))
+        if stray:
+            raise RobotFileError(f"{file}: {where}: {stray} need 'joint' (the arm joint this servo drives)")
+        return {}
+    joint = raw["joint"]
+    if not isinstance(joint, str) or joint.count(".") != 1:
+        raise RobotFileError(f"{file}: {where}: 'joint' must name an arm joint (\"right.elbow\"), got {joint!r}")
+    scale = _number(file, where, "joint_scale", merged.get("joint_scale", 1.0))
+    if scale == 0.0:
+        raise RobotFileError(f"{file}: {where}: 'joint_scale' must not be 0")
+    return {"joint": joint, "joint_zero": _number(file, where, "joint_zero", merged.get("joint_zero", 90.0)),
+            "joint_scale": scale}  # fmt: skip
 
 
 def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
@@ -258,6 +293,7 @@ def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
             speed=_number(file, where, "speed", merged.get("speed", 120.0)),
             rest=_number(file, where, "rest", merged.get("rest", 90.0)),
             pulse_range_us=_pair(file, where, "pulse_range_us", merged.get("pulse_range_us", [500.0, 2500.0])),
+            **_joint_keys(file, where, raw, merged),
         )
         if spec.input_range[0] == spec.input_range[1]:
             raise RobotFileError(f"{file}: {where}: 'input_range' must not be empty")
@@ -290,6 +326,7 @@ def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
         rest_after_s=rest_after_s,
         rest_speed=rest_speed,
         source=file,
+        extra={k: data[k] for k in ("arm", "urdf") if k in data},  # the kinematic model: telearm.kinematics
     )
 
 
