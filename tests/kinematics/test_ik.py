@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from telearm.kinematics import solve_path
-from telearm.kinematics.ik import layout, subproblem2
+from telearm.kinematics.ik import subproblem2
 from telearm.kinematics.rotation import rotate, unit
 
 
@@ -24,7 +24,7 @@ def _regular_poses(arm, n, seed, margin=0.15):
 @pytest.mark.parametrize("side", ["right", "left"])
 def test_round_trip_on_random_reachable_poses_is_exact(telebot, side):
     arm = telebot.arms[side]
-    assert layout(arm).exact
+    assert arm.solver.closed_form and arm.solver.exact
     q = _regular_poses(arm, 2000, seed=4)
     seg = arm.fk(q)
     r = arm.solve(seg.upper, seg.fore, q_prev=q + np.random.default_rng(5).normal(0, 0.05, q.shape))
@@ -150,7 +150,8 @@ def test_subproblem2_solves_both_branches():
     p = unit(rng.normal(size=3))
     t1, t2 = 0.7, -1.9
     q = rotate(a1, np.array(t1), rotate(a2, np.array(t2), p))
-    s1, s2, _ = subproblem2(a1, a2, p, q)
-    for b in range(2):
-        np.testing.assert_allclose(rotate(a1, s1[b], rotate(a2, s2[b], p)), q, atol=1e-12)
-    assert np.any(np.isclose(np.cos(s1 - t1), 1.0) & np.isclose(np.cos(s2 - t2), 1.0))
+    branches, defined = subproblem2(tuple(a1), tuple(a2), tuple(p), tuple(q))
+    assert len(branches) == 2 and defined > 0.1
+    for s1, s2 in branches:
+        np.testing.assert_allclose(rotate(a1, np.array(s1), rotate(a2, np.array(s2), p)), q, atol=1e-12)
+    assert any(np.isclose(np.cos(s1 - t1), 1.0) and np.isclose(np.cos(s2 - t2), 1.0) for s1, s2 in branches)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 from numpy.typing import NDArray
 
-from telearm.kinematics.ik import IKResult, solve_arm
+from telearm.kinematics.ik import ArmSolver, IKResult, solve_arm
 from telearm.kinematics.rotation import apply, axis_angle_matrix, cross, unit
 
 FloatArray = NDArray[np.float64]
@@ -67,6 +67,14 @@ class ArmChain:
             raise ValueError(f"{self.source}: arm {self.side}: n_upper must be 1..{J}, got {self.n_upper}")
         if not np.all(self.lower <= self.upper):
             raise ValueError(f"{self.source}: arm {self.side}: every lower limit must be <= its upper limit")
+        object.__setattr__(self, "_solver", None)
+
+    @property
+    def solver(self) -> ArmSolver:
+        """The inverse kinematics of this chain (built on first use)."""
+        if self._solver is None:  # type: ignore[has-type]
+            object.__setattr__(self, "_solver", ArmSolver(self))
+        return self._solver  # type: ignore[has-type,no-any-return]
 
     @property
     def n_joints(self) -> int:

@@ -19,25 +19,29 @@ solution swings there faster than any servo can follow. The direction error this
 
 Limits: when no exact solution is inside the limits, the nearest reachable pose (smallest direction error)
 is returned and flagged ``reachable = False``.
+
+The solver works one pose at a time on plain floats: the pipeline solves one frame at a time, where numpy's
+per-call overhead would cost more than the arithmetic. Poses on leading axes are solved one after another.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
-from telearm.kinematics.rotation import apply, axis_angle_matrix, cross, dot, rotate, unit
-
 if TYPE_CHECKING:
     from telearm.kinematics.chain import ArmChain
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+Vec = tuple[float, float, float]
 
-TWO_PI = 2.0 * np.pi
+TWO_PI = 2.0 * math.pi
+_NO_LIMIT = 1e3  # the cost added to a candidate outside the limits (radians squared are far below it)
 
 
 @dataclass(frozen=True)
@@ -50,146 +54,248 @@ class IKResult:
     error: FloatArray
 
 
-def subproblem1(axis: FloatArray, p: FloatArray, q: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """The angle about ``axis`` that turns ``p`` closest to ``q``, and how well defined it is.
-
-    The second value is the smaller of the two vectors' lengths perpendicular to the axis: near 0 any angle
-    fits equally well.
-    """
-    pp = p - axis * dot(axis, p)[..., None]
-    qp = q - axis * dot(axis, q)[..., None]
-    theta = np.arctan2(dot(axis, cross(pp, qp)), dot(pp, qp))
-    return theta, np.minimum(np.linalg.norm(pp, axis=-1), np.linalg.norm(qp, axis=-1))
+def _dot(a: Vec, b: Vec) -> float:
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-def subproblem2(
-    a1: FloatArray, a2: FloatArray, p: FloatArray, q: FloatArray
-) -> tuple[FloatArray, FloatArray, FloatArray]:
-    """Both solutions of ``R(a1, t1) R(a2, t2) p = q`` for unit vectors (a1 not parallel to a2).
+def _cross(a: Vec, b: Vec) -> Vec:
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
-    Returns ``t1`` and ``t2`` (..., 2) for the two branches, and how well ``t1`` is defined (the length of
-    ``q`` perpendicular to ``a1``: 0 at the singular pose, where ``t1`` is free). When ``q`` is out of the
-    pair's reach, the two branches meet at the closest pose.
-    """
-    a12 = dot(a1, a2)
+
+def _add(a: Vec, b: Vec, s: float = 1.0) -> Vec:
+    return (a[0] + s * b[0], a[1] + s * b[1], a[2] + s * b[2])
+
+
+def _unit(a: Vec) -> Vec:
+    n = math.sqrt(_dot(a, a))
+    return (a[0] / n, a[1] / n, a[2] / n) if n > 1e-12 else (math.nan, math.nan, math.nan)
+
+
+def _rot(axis: Vec, t: float, v: Vec) -> Vec:
+    """Rodrigues: ``v`` turned about unit ``axis`` by ``t`` radians."""
+    c, s = math.cos(t), math.sin(t)
+    k = _dot(axis, v) * (1.0 - c)
+    x = _cross(axis, v)
+    return (
+        v[0] * c + x[0] * s + axis[0] * k,
+        v[1] * c + x[1] * s + axis[1] * k,
+        v[2] * c + x[2] * s + axis[2] * k,
+    )
+
+
+def _angle(a: Vec, b: Vec) -> float:
+    """Angle between unit vectors, stable near 0 and pi."""
+    x = _cross(a, b)
+    return math.atan2(math.sqrt(_dot(x, x)), _dot(a, b))
+
+
+def subproblem1(axis: Vec, p: Vec, q: Vec) -> tuple[float, float]:
+    """The angle about ``axis`` that turns ``p`` closest to ``q``, and how well defined it is: the smaller of
+    the two vectors' lengths perpendicular to the axis (near 0 any angle fits equally well)."""
+    pp = _add(p, axis, -_dot(axis, p))
+    qp = _add(q, axis, -_dot(axis, q))
+    theta = math.atan2(_dot(axis, _cross(pp, qp)), _dot(pp, qp))
+    return theta, min(math.sqrt(_dot(pp, pp)), math.sqrt(_dot(qp, qp)))
+
+
+def subproblem2(a1: Vec, a2: Vec, p: Vec, q: Vec) -> tuple[list[tuple[float, float]], float]:
+    """Both solutions ``(t1, t2)`` of ``R(a1, t1) R(a2, t2) p = q`` for unit vectors (a1 not parallel to a2),
+    and how well ``t1`` is defined (the length of ``q`` perpendicular to ``a1``: 0 at the singular pose, where
+    ``t1`` is free). When ``q`` is out of the pair's reach the two branches meet at the closest pose."""
+    a12 = _dot(a1, a2)
     denom = a12 * a12 - 1.0
-    a2p = dot(a2, p)[..., None]
-    a1q = dot(a1, q)[..., None]
+    a2p, a1q = _dot(a2, p), _dot(a1, q)
     alpha = (a12 * a2p - a1q) / denom
     beta = (a12 * a1q - a2p) / denom
-    n = cross(a1, a2)
-    g2 = (1.0 - alpha**2 - beta**2 - 2.0 * alpha * beta * a12) / dot(n, n)
-    g = np.sqrt(np.maximum(g2, 0.0))
-    t1 = []
-    t2 = []
-    for sign in (1.0, -1.0):
-        c = alpha * a1 + beta * a2 + sign * g * n
-        t2.append(subproblem1(a2, p, c)[0])
-        t1.append(subproblem1(a1, c, q)[0])
-    qperp = q - a1 * dot(a1, q)[..., None]
-    return np.stack(t1, axis=-1), np.stack(t2, axis=-1), np.linalg.norm(qperp, axis=-1)
-
-
-@dataclass(frozen=True)
-class _Layout:
-    """What the closed form needs from a 4-joint chain, and whether it is exact for it."""
-
-    a: FloatArray  # (4, 3) axes
-    u0: FloatArray  # upper arm direction at the zero pose
-    f0: FloatArray  # forearm direction at the zero pose
-    exact: bool
-
-
-def _distance_to_line(x: FloatArray, point: FloatArray, axis: FloatArray) -> float:
-    d = x - point
-    return float(np.linalg.norm(d - axis * float(np.dot(axis, d))))
-
-
-def layout(chain: ArmChain) -> _Layout | None:
-    """The closed form's view of ``chain``, or None when its joints are not the paper's layout.
-
-    The layout: four joints, three before the elbow, the third turning about the upper arm's own axis (within
-    a few degrees). It is exact when the three shoulder axes pass through the shoulder point and the elbow's
-    through the elbow point; otherwise it only seeds the least-squares solver.
-    """
-    if chain.n_joints != 4 or chain.n_upper != 3:
-        return None
-    u0 = unit(chain.elbow - chain.shoulder)
-    f0 = unit(chain.wrist - chain.elbow)
-    a = chain.axes
-    if abs(float(np.dot(a[2], u0))) < np.cos(np.radians(10.0)):
-        return None
-    if abs(float(np.dot(a[0], a[1]))) > 0.999 or abs(float(np.dot(a[2], a[3]))) > 0.999:
-        return None
-    tol = 1e-9 * max(1.0, chain.upper_length)
-    exact = (
-        all(_distance_to_line(chain.shoulder, chain.points[i], a[i]) < tol for i in range(3))
-        and _distance_to_line(chain.elbow, chain.points[3], a[3]) < tol
-        and abs(abs(float(np.dot(a[2], u0))) - 1.0) < 1e-12
-    )
-    return _Layout(a=a, u0=u0, f0=f0, exact=exact)
-
-
-def _closed_form(lay: _Layout, u: FloatArray, f: FloatArray, prev: FloatArray, tol: float) -> FloatArray:
-    """Up to four exact solutions (..., 4, 4), singular angles held at ``prev``."""
-    a = lay.a
-    # Shoulder pair from the upper arm's direction.
-    t0, t1, defined = subproblem2(a[0], a[1], lay.u0, u)
-    lock = defined < tol
-    held0 = prev[..., 0]
-    t1_held = subproblem1(a[1], lay.u0, rotate(a[0], -held0, u))[0]
-    t0 = np.where(lock[..., None], held0[..., None], t0)
-    t1 = np.where(lock[..., None], t1_held[..., None], t1)
+    n = _cross(a1, a2)
+    g = math.sqrt(max((1.0 - alpha * alpha - beta * beta - 2.0 * alpha * beta * a12) / _dot(n, n), 0.0))
     out = []
-    for b in range(2):
-        R01 = axis_angle_matrix(a[0], t0[..., b]) @ axis_angle_matrix(a[1], t1[..., b])
-        f_loc = apply(np.swapaxes(R01, -1, -2), f)
-        t2, t3, defined_e = subproblem2(a[2], a[3], lay.f0, f_loc)
-        straight = defined_e < tol
-        held2 = prev[..., 2]
-        t3_held = subproblem1(a[3], lay.f0, rotate(a[2], -held2, f_loc))[0]
-        t2 = np.where(straight[..., None], held2[..., None], t2)
-        t3 = np.where(straight[..., None], t3_held[..., None], t3)
-        for e in range(2):
-            out.append(np.stack([t0[..., b], t1[..., b], t2[..., e], t3[..., e]], axis=-1))
-    return np.stack(out, axis=-2)
+    for sign in (1.0, -1.0):
+        c = _add(_add((alpha * a1[0], alpha * a1[1], alpha * a1[2]), a2, beta), n, sign * g)
+        out.append((subproblem1(a1, c, q)[0], subproblem1(a2, p, c)[0]))
+    qperp = _add(q, a1, -a1q)
+    return out, math.sqrt(_dot(qperp, qperp))
 
 
-def _wrap_near(theta: FloatArray, ref: FloatArray, lower: FloatArray, upper: FloatArray) -> FloatArray:
-    """``theta`` plus the multiple of 2 pi that is nearest to ``ref`` while inside [lower, upper], or nearest
-    to ``ref`` when no turn of it is inside."""
-    near = theta + TWO_PI * np.round((ref - theta) / TWO_PI)
-    options = near[..., None] + TWO_PI * np.array([0.0, -1.0, 1.0, -2.0, 2.0])
-    inside = (options >= lower[..., None] - 1e-12) & (options <= upper[..., None] + 1e-12)
-    cost = np.abs(options - ref[..., None]) + np.where(inside, 0.0, 1e3)
-    pick = np.argmin(cost, axis=-1)
-    return np.take_along_axis(options, pick[..., None], axis=-1)[..., 0]
+def _wrap_near(theta: float, ref: float, lo: float, hi: float) -> tuple[float, bool]:
+    """``theta`` plus the multiple of 2 pi nearest to ``ref`` inside [lo, hi], or nearest to ``ref`` (and
+    False) when no turn of it is inside."""
+    near = theta + TWO_PI * round((ref - theta) / TWO_PI)
+    best, best_cost, inside = near, math.inf, False
+    for k in (0.0, -1.0, 1.0, -2.0, 2.0):
+        t = near + k * TWO_PI
+        ok = lo - 1e-12 <= t <= hi + 1e-12
+        cost = abs(t - ref) + (0.0 if ok else _NO_LIMIT)
+        if cost < best_cost:
+            best, best_cost, inside = t, cost, ok
+    return best, inside
 
 
-def _angle(a: FloatArray, b: FloatArray) -> FloatArray:
-    """Angle between unit vectors, stable near 0 and pi."""
-    return np.arctan2(np.linalg.norm(cross(a, b), axis=-1), dot(a, b))  # type: ignore[no-any-return]
+def _solve_spd(A: list[list[float]]) -> list[float]:
+    """Solve the augmented symmetric positive definite system ``A = [M | b]`` (no pivoting needed)."""
+    n = len(A)
+    for i in range(n):
+        piv = A[i][i]
+        for r in range(i + 1, n):
+            m = A[r][i] / piv
+            if m:
+                row_i, row_r = A[i], A[r]
+                for c in range(i, n + 1):
+                    row_r[c] -= m * row_i[c]
+    x = [0.0] * n
+    for i in range(n - 1, -1, -1):
+        x[i] = (A[i][n] - sum(A[i][c] * x[c] for c in range(i + 1, n))) / A[i][i]
+    return x
 
 
-def segment_error(chain: ArmChain, q: FloatArray, u: FloatArray, f: FloatArray) -> FloatArray:
-    """The larger of the upper arm's and forearm's angle errors (radians) of poses ``q``."""
-    seg = chain.fk(q)
-    return np.maximum(_angle(seg.upper, u), _angle(seg.fore, f))  # type: ignore[no-any-return]
+def _vec(v: FloatArray) -> Vec:
+    return (float(v[0]), float(v[1]), float(v[2]))
 
 
-def refine(
-    chain: ArmChain, q: FloatArray, u: FloatArray, f: FloatArray, iterations: int = 8, damping: float = 0.02
-) -> FloatArray:
-    """Damped least squares on the two segment directions, kept inside the limits at every step."""
-    J = chain.n_joints
-    eye = np.eye(J) * damping**2
-    for _ in range(iterations):
-        seg, jac = chain.jacobian(q)
-        err = np.concatenate([u - seg.upper, f - seg.fore], axis=-1)
-        jt = np.swapaxes(jac, -1, -2)
-        step = np.linalg.solve(jt @ jac + eye, (jt @ err[..., None]))[..., 0]
-        q = np.clip(q + step, chain.lower, chain.upper)
-    return q
+def _distance_to_line(x: Vec, point: Vec, axis: Vec) -> float:
+    d = _add(x, point, -1.0)
+    r = _add(d, axis, -_dot(axis, d))
+    return math.sqrt(_dot(r, r))
+
+
+class ArmSolver:
+    """One chain's inverse kinematics on plain floats (built once per chain, see ``ArmChain.solve``)."""
+
+    def __init__(self, chain: ArmChain) -> None:
+        self.J = chain.n_joints
+        self.n_upper = chain.n_upper
+        self.axes = [_vec(a) for a in chain.axes]
+        self.points = [_vec(p) for p in chain.points]
+        self.shoulder, self.elbow, self.wrist = _vec(chain.shoulder), _vec(chain.elbow), _vec(chain.wrist)
+        self.lower = [float(x) for x in chain.lower]
+        self.upper = [float(x) for x in chain.upper]
+        self.zero = [min(max(0.0, lo), hi) for lo, hi in zip(self.lower, self.upper, strict=True)]
+        self.u0 = _unit(_add(self.elbow, self.shoulder, -1.0))
+        self.f0 = _unit(_add(self.wrist, self.elbow, -1.0))
+        self.closed_form, self.exact = self._layout()
+
+    def _layout(self) -> tuple[bool, bool]:
+        """Whether the closed form applies (the paper's layout: four joints, three before the elbow, the third
+        about the upper arm's own axis within 10 degrees), and whether it is exact (the shoulder axes through
+        the shoulder point, the elbow's through the elbow point); otherwise it only seeds least squares."""
+        if self.J != 4 or self.n_upper != 3 or not math.isfinite(self.u0[0]) or not math.isfinite(self.f0[0]):
+            return False, False
+        a = self.axes
+        if abs(_dot(a[2], self.u0)) < math.cos(math.radians(10.0)):
+            return False, False
+        if abs(_dot(a[0], a[1])) > 0.999 or abs(_dot(a[2], a[3])) > 0.999:
+            return False, False
+        d = _add(self.elbow, self.shoulder, -1.0)
+        tol = 1e-9 * max(1.0, math.sqrt(_dot(d, d)))
+        exact = (
+            all(_distance_to_line(self.shoulder, self.points[i], a[i]) < tol for i in range(3))
+            and _distance_to_line(self.elbow, self.points[3], a[3]) < tol
+            and abs(abs(_dot(a[2], self.u0)) - 1.0) < 1e-12
+        )
+        return True, exact
+
+    def _distance(self, q: list[float], prev: list[float]) -> float:
+        return sum((q[i] - prev[i]) ** 2 for i in range(self.J))
+
+    def _clip(self, q: list[float]) -> list[float]:
+        return [min(max(x, lo), hi) for x, lo, hi in zip(q, self.lower, self.upper, strict=True)]
+
+    # -- forward kinematics on floats -------------------------------------------------------------------
+    def _move(self, x: Vec, q: list[float], n: int) -> Vec:
+        """Point ``x`` (zero pose) moved by joints ``0..n-1``."""
+        for k in range(n - 1, -1, -1):
+            p = self.points[k]
+            x = _add(p, _rot(self.axes[k], q[k], _add(x, p, -1.0)))
+        return x
+
+    def directions(self, q: list[float]) -> tuple[Vec, Vec, Vec, Vec]:
+        elbow = self._move(self.elbow, q, self.n_upper)
+        wrist = self._move(self.wrist, q, self.J)
+        return _unit(_add(elbow, self.shoulder, -1.0)), _unit(_add(wrist, elbow, -1.0)), elbow, wrist
+
+    def error(self, q: list[float], u: Vec, f: Vec) -> float:
+        uu, ff, _, _ = self.directions(q)
+        return max(_angle(uu, u), _angle(ff, f))
+
+    def refine(self, q: list[float], u: Vec, f: Vec, iterations: int, damping: float = 0.02) -> list[float]:
+        """Damped least squares on the two segment directions, inside the limits at every step."""
+        J = self.J
+        lam = damping * damping
+        for _ in range(iterations):
+            uu, ff, elbow, wrist = self.directions(q)
+            du, dw = _add(elbow, self.shoulder, -1.0), _add(wrist, elbow, -1.0)
+            lu, lf = math.sqrt(_dot(du, du)), math.sqrt(_dot(dw, dw))
+            err = [*(u[i] - uu[i] for i in range(3)), *(f[i] - ff[i] for i in range(3))]
+            if max(abs(e) for e in err) < 1e-10:
+                break
+            cols = []
+            for i in range(J):
+                w = self.axes[i]
+                p = self.points[i]
+                for k in range(i - 1, -1, -1):  # joint i's axis and point, moved by the joints before it
+                    w = _rot(self.axes[k], q[k], w)
+                p = self._move(p, q, i)
+                d_wrist = _cross(w, _add(wrist, p, -1.0))
+                d_elbow = _cross(w, _add(elbow, p, -1.0)) if i < self.n_upper else (0.0, 0.0, 0.0)
+                d_u = _add(d_elbow, uu, -_dot(uu, d_elbow))
+                d_fv = _add(d_wrist, d_elbow, -1.0)
+                d_f = _add(d_fv, ff, -_dot(ff, d_fv))
+                cols.append((d_u[0] / lu, d_u[1] / lu, d_u[2] / lu, d_f[0] / lf, d_f[1] / lf, d_f[2] / lf))
+            # (J^T J + lam I) step = J^T err, by Gaussian elimination (J is 4 or so: numpy would cost more)
+            A = [[sum(cols[r][k] * cols[c][k] for k in range(6)) + (lam if r == c else 0.0) for c in range(J)]
+                 + [sum(cols[r][k] * err[k] for k in range(6))] for r in range(J)]  # fmt: skip
+            step = _solve_spd(A)
+            q = [min(max(q[i] + step[i], self.lower[i]), self.upper[i]) for i in range(J)]
+        return q
+
+    # -- the closed form ----------------------------------------------------------------------------------
+    def _candidates(self, u: Vec, f: Vec, prev: list[float], tol: float) -> list[list[float]]:
+        a = self.axes
+        shoulder, defined = subproblem2(a[0], a[1], self.u0, u)
+        if defined < tol:  # gimbal lock: the first shoulder angle is free; keep it
+            t1 = subproblem1(a[1], self.u0, _rot(a[0], -prev[0], u))[0]
+            shoulder = [(prev[0], t1)]
+        out = []
+        for t0, t1 in shoulder:
+            f_loc = _rot(a[1], -t1, _rot(a[0], -t0, f))  # the forearm in the upper arm's zero-pose frame
+            elbow, defined_e = subproblem2(a[2], a[3], self.f0, f_loc)
+            if defined_e < tol:  # straight elbow: the upper-arm rotation is free; keep it
+                t3 = subproblem1(a[3], self.f0, _rot(a[2], -prev[2], f_loc))[0]
+                elbow = [(prev[2], t3)]
+            out.extend([t0, t1, t2, t3] for t2, t3 in elbow)
+        return out
+
+    def solve_one(
+        self, u: Vec, f: Vec, prev: list[float], singular_tol: float, reach_tol: float
+    ) -> tuple[list[float], bool, float]:
+        if not self.closed_form:  # any other chain: least squares from the previous pose
+            q = self.refine(self._clip(prev), u, f, iterations=30)
+        else:
+            inside: list[list[float]] = []
+            outside: list[list[float]] = []
+            for cand in self._candidates(u, f, prev, singular_tol):
+                wrapped = [_wrap_near(cand[i], prev[i], self.lower[i], self.upper[i]) for i in range(self.J)]
+                q_c = [w for w, _ in wrapped]
+                (inside if all(ok for _, ok in wrapped) else outside).append(q_c)
+            if self.exact:
+                if inside:
+                    q = min(inside, key=lambda c: self._distance(c, prev))
+                else:  # nothing inside the limits: the nearest reachable pose
+                    tries = [self.refine(self._clip(c), u, f, iterations=20) for c in outside]
+                    q = min(tries, key=lambda c: self.error(c, u, f))
+            else:  # the closed form only seeds: refine the seeds nearest the previous pose first
+                seeds = sorted(inside, key=lambda c: self._distance(c, prev)) + outside
+                tries = []
+                for c in seeds:
+                    q = self.refine(self._clip(c), u, f, iterations=12)
+                    e = self.error(q, u, f)
+                    if e < 1e-6:
+                        break
+                    tries.append((e, q))
+                else:
+                    q = min(tries, key=lambda t: t[0])[1]
+        err = self.error(q, u, f)
+        return q, err <= reach_tol, err
 
 
 def solve_arm(
@@ -201,44 +307,46 @@ def solve_arm(
     singular_tol: float = 0.05,
     reach_tol: float = 0.05,
 ) -> IKResult:
-    """See ``ArmChain.solve``. Frames whose directions are not finite keep ``q_prev`` and are unreachable."""
+    """See ``ArmChain.solve``. Poses whose directions are not finite keep ``q_prev`` and are unreachable."""
+    solver = chain.solver
+    if q_prev is not None and np.ndim(upper_dir) == np.ndim(fore_dir) == np.ndim(q_prev) == 1:
+        return _solve_single(solver, upper_dir, fore_dir, q_prev, singular_tol, reach_tol)
     u_in = np.asarray(upper_dir, dtype=np.float64)
     f_in = np.asarray(fore_dir, dtype=np.float64)
-    lead = np.broadcast_shapes(u_in.shape[:-1], f_in.shape[:-1])
-    prev = chain.zero if q_prev is None else np.asarray(q_prev, dtype=np.float64)
-    prev = np.broadcast_to(prev, (*lead, chain.n_joints))
-    u = unit(np.broadcast_to(u_in, (*lead, 3)))
-    f = unit(np.broadcast_to(f_in, (*lead, 3)))
-    valid = np.isfinite(u).all(axis=-1) & np.isfinite(f).all(axis=-1)
-    if not valid.all():
-        u = np.where(valid[..., None], u, chain.fk(prev).upper)
-        f = np.where(valid[..., None], f, chain.fk(prev).fore)
-    lo, hi = chain.lower, chain.upper
+    prev_in = np.asarray(chain.zero if q_prev is None else q_prev, dtype=np.float64)
+    lead = np.broadcast_shapes(u_in.shape[:-1], f_in.shape[:-1], prev_in.shape[:-1])
+    U = np.broadcast_to(u_in, (*lead, 3)).reshape(-1, 3).tolist()
+    F = np.broadcast_to(f_in, (*lead, 3)).reshape(-1, 3).tolist()
+    P = np.broadcast_to(prev_in, (*lead, chain.n_joints)).reshape(-1, chain.n_joints).tolist()
+    qs, ok, errs = [], [], []
+    for u, f, prev in zip(U, F, P, strict=True):
+        uu, ff = _unit((u[0], u[1], u[2])), _unit((f[0], f[1], f[2]))
+        if not all(math.isfinite(x) for x in (*uu, *ff)):
+            qs.append(prev)
+            ok.append(False)
+            errs.append(math.nan)
+            continue
+        q, reached, err = solver.solve_one(uu, ff, prev, singular_tol, reach_tol)
+        qs.append(q)
+        ok.append(reached)
+        errs.append(err)
+    return IKResult(
+        q=np.array(qs, dtype=np.float64).reshape(*lead, chain.n_joints),
+        reachable=np.array(ok, dtype=bool).reshape(lead),
+        error=np.array(errs, dtype=np.float64).reshape(lead),
+    )
 
-    lay = layout(chain)
-    if lay is None:  # any other chain: least squares from the previous pose
-        q = refine(chain, np.clip(prev, lo, hi), u, f, iterations=30)
-    else:
-        cands = _closed_form(lay, u, f, prev, singular_tol)
-        cands = _wrap_near(cands, prev[..., None, :], lo, hi)
-        inside = chain.within_limits(cands)
-        dist = np.sum((cands - prev[..., None, :]) ** 2, axis=-1)
-        clipped = np.clip(cands, lo, hi)
-        # Inside the limits: nearest to the previous pose. Otherwise: the clipped candidate nearest the target.
-        miss = segment_error(chain, clipped, u[..., None, :], f[..., None, :])
-        cost = np.where(inside, dist, 1e6 + miss)
-        best = np.argmin(cost, axis=-1)
-        q = np.take_along_axis(clipped, best[..., None, None], axis=-2)[..., 0, :]
-        needs = ~np.take_along_axis(inside, best[..., None], axis=-1)[..., 0]
-        if not lay.exact:
-            q = refine(chain, q, u, f)
-        elif needs.any():
-            q = np.where(needs[..., None], refine(chain, q, u, f, iterations=20), q)
-    q = np.where(valid[..., None], q, prev)
-    error = segment_error(chain, q, u, f)
-    error = np.where(valid, error, np.nan)
-    reachable = valid & (error <= reach_tol)
-    return IKResult(q=q, reachable=reachable, error=error)
+
+def _solve_single(
+    solver: ArmSolver, u: FloatArray, f: FloatArray, prev: FloatArray, singular_tol: float, reach_tol: float
+) -> IKResult:
+    """One pose, without the broadcasting: the pipeline's case."""
+    uu = _unit((float(u[0]), float(u[1]), float(u[2])))
+    ff = _unit((float(f[0]), float(f[1]), float(f[2])))
+    if not all(math.isfinite(x) for x in (*uu, *ff)):
+        return IKResult(q=np.array(prev, dtype=np.float64), reachable=np.array(False), error=np.array(math.nan))
+    q, reached, err = solver.solve_one(uu, ff, [float(x) for x in prev], singular_tol, reach_tol)
+    return IKResult(q=np.array(q), reachable=np.array(reached), error=np.array(err))
 
 
 def solve_path(

@@ -1,0 +1,180 @@
+"""Poppy Humanoid from its URDF: our chains against the URDF library's own FK, IK on its arms, bad sections."""
+
+import sys
+import tomllib
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+pytest.importorskip("yourdfpy", reason="the 'urdf' extra (yourdfpy) is not installed")
+
+from telearm.kinematics import load_robot_model, model_from_robot, solve_path
+from telearm.kinematics.urdf import urdf_arms
+from telearm.servo import RobotFileError, ServoMap, parse_robot
+
+POPPY = Path(__file__).resolve().parents[2] / "robots" / "poppy_humanoid"
+FILE = POPPY / "poppy.toml"
+
+
+@pytest.fixture(scope="module")
+def poppy():
+    return load_robot_model(FILE)
+
+
+@pytest.fixture(scope="module")
+def urdf_and_frame():
+    data = tomllib.loads(FILE.read_text())
+    return urdf_arms(data["urdf"], data["arm"], str(FILE), POPPY)
+
+
+def test_poppy_arms_are_the_urdfs_four_joints(poppy):
+    for side, prefix in (("right", "r"), ("left", "l")):
+        arm = poppy.arms[side]
+        assert arm.joint_names == tuple(f"{side}.{j}" for j in ("shoulder_y", "shoulder_x", "arm_z", "elbow_y"))
+        assert arm.native_names == tuple(f"{prefix}_{j}" for j in ("shoulder_y", "shoulder_x", "arm_z", "elbow_y"))
+        assert arm.n_upper == 3
+    # URDF limits, narrowed only where a telearm-ascii servo's 180-degree window is narrower.
+    np.testing.assert_allclose(np.degrees(poppy.arms["right"].lower), [-155.0, -90.0, -90.0, -1.0], atol=1e-6)
+    np.testing.assert_allclose(np.degrees(poppy.arms["right"].upper), [0.0, 90.0, 90.0, 148.0], atol=1e-6)
+    np.testing.assert_allclose(np.degrees(poppy.arms["left"].lower), [0.0, -90.0, -90.0, -148.0], atol=1e-6)
+    np.testing.assert_allclose(np.degrees(poppy.arms["left"].upper), [155.0, 90.0, 90.0, 1.0], atol=1e-6)
+
+
+def test_body_frame_of_poppy(urdf_and_frame):
+    # Poppy faces -y of its pelvis link with z up: body x (to its right) is -x, y is z, z (backward) is +y.
+    np.testing.assert_allclose(urdf_and_frame.B, [[-1, 0, 0], [0, 0, 1], [0, 1, 0]], atol=1e-9)
+
+
+def test_chain_fk_matches_the_urdf_librarys_fk(urdf_and_frame):
+    u = urdf_and_frame
+    names = list(u.urdf.actuated_joint_names)
+    rng = np.random.default_rng(11)
+    for _ in range(40):
+        cfg = np.zeros(len(names))
+        qs = {}
+        for side, arm in u.arms.items():
+            q = rng.uniform(arm.lower, arm.upper)
+            qs[side] = q
+            for name, v in zip(arm.native_names, q, strict=True):
+                cfg[names.index(name)] = v
+        u.urdf.update_cfg(cfg)
+        for side, arm in u.arms.items():
+            prefix = side[0]
+            T = u.urdf.get_transform(f"{prefix}_forearm")
+            elbow = u.B @ (T[:3, 3] - u.origin)
+            wrist = u.B @ (T[:3, :3] @ [0.0, 0.21, 0.0] + T[:3, 3] - u.origin)
+            seg = arm.fk(qs[side])
+            np.testing.assert_allclose(seg.elbow, elbow, atol=1e-12)
+            np.testing.assert_allclose(seg.wrist, wrist, atol=1e-12)
+
+
+def test_poppy_hangs_its_arms_at_the_rest_servo_values(poppy):
+    rest = np.array([s.rest for s in poppy.robot.servos])
+    q = poppy.servo_to_joints(rest)
+    for side in ("right", "left"):
+        seg = poppy.arms[side].fk(q[side])
+        # down, within the 3.3 degrees by which Poppy's elbow sits off its upper-arm axis
+        assert np.degrees(np.arccos(-seg.upper[1])) < 3.5
+        assert np.degrees(np.arccos(-seg.fore[1])) < 1e-6
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_ik_round_trip_on_poppy(poppy, side):
+    arm = poppy.arms[side]
+    assert arm.solver.closed_form and not arm.solver.exact  # offsets: closed-form seed, least squares
+    q = np.random.default_rng(12).uniform(arm.lower, arm.upper, size=(400, 4))
+    seg = arm.fk(q)
+    r = arm.solve(seg.upper, seg.fore)
+    assert arm.within_limits(r.q).all()
+    assert r.reachable.all()
+    assert np.percentile(r.error, 95) < 1e-6 and r.error.max() <= 0.05
+
+
+def test_poppy_follows_a_smooth_path_without_jumps(poppy):
+    """The right arm rises from hanging to forward while the elbow bends and straightens."""
+    arm = poppy.arms["right"]
+    t = np.linspace(0, 1, 200)
+    th = np.radians(80.0) * t
+    upper = np.stack([0.1 * np.sin(np.pi * t), -np.cos(th), -np.sin(th)], axis=-1)
+    bend = np.radians(70.0) * np.sin(np.pi * t)
+    fore = np.stack([np.zeros_like(t), -np.cos(th + bend), -np.sin(th + bend)], axis=-1)
+    q0 = poppy.servo_to_joints(np.array([s.rest for s in poppy.robot.servos]))["right"]
+    r = solve_path(arm, upper, fore, q0=q0)
+    assert r.reachable.all()
+    seg = arm.fk(r.q)
+    jumps = np.degrees(np.arccos(np.clip(np.sum(seg.fore[1:] * seg.fore[:-1], axis=-1), -1, 1)))
+    assert jumps.max() < 3.0  # the operator's forearm moves about 1 degree a frame
+    assert np.degrees(np.abs(np.diff(r.q[:, [0, 1, 3]], axis=0))).max() < 5.0
+
+
+def test_poppy_servos_map_joint_channels(poppy):
+    m = ServoMap(poppy.robot, poppy.joint_channels)
+    assert m.by_joint
+    q = {side: np.zeros(4) for side in ("right", "left")}
+    servo, clamped = m.apply(np.zeros(8))
+    assert not clamped.any()
+    np.testing.assert_allclose(servo, poppy.joints_to_servo(q))
+
+
+def _paper(seg):
+    from telearm.vectorize.paper import PAPER_AXIS, angle_between
+
+    u, f = seg.upper, seg.fore
+    return np.stack([
+        angle_between(u[..., [1, 2]], PAPER_AXIS), angle_between(u[..., [0, 1]], PAPER_AXIS),
+        angle_between(f[..., [0, 2]], PAPER_AXIS), angle_between(f[..., [1, 2]], PAPER_AXIS),
+    ], axis=-1)  # fmt: skip
+
+
+@pytest.mark.parametrize("side", ["right", "left"])
+def test_poppy_paper_angles_and_joints_agree_on_the_shoulder_pitch_and_elbow(poppy, side):
+    """From the hanging arm, swinging forward (Servo-1) and bending the elbow (Servo-4) send the same servo
+    value through the paper's map() as through the joint drive (Poppy's 3.3-degree offset aside)."""
+    arm = poppy.arms[side]
+    hang = poppy.servo_to_joints(np.array([s.rest for s in poppy.robot.servos]))[side]
+    sign = 1.0 if side == "right" else -1.0
+    paper_map = ServoMap(poppy.robot, tuple(f"{s}.{a}" for s in ("right", "left") for a in ("alpha", "beta", "gamma", "delta")))  # noqa: E501
+    k0 = 0 if side == "right" else 4
+    for joint, servo in ((0, 0), (3, 3)):
+        d = np.radians(np.linspace(5.0, 80.0, 16))
+        q = np.tile(hang, (d.size, 1))
+        q[:, joint] += sign * d
+        qs = {s: (q if s == side else np.tile(hang * 0, (d.size, 1))) for s in ("right", "left")}
+        by_joint = poppy.joints_to_servo(qs)[:, k0 + servo]
+        angles = np.tile(_paper(arm.fk(q)), 2)
+        by_paper = paper_map.unclamped(angles)[:, k0 + servo]
+        np.testing.assert_allclose(by_paper, by_joint, atol=3.5)
+
+
+def _poppy_data(change):
+    data = tomllib.loads(FILE.read_text())
+    change(data)
+    return data
+
+
+@pytest.mark.parametrize(
+    ("change", "message"),
+    [
+        (lambda d: d["urdf"].update(file="nope.urdf"), r"\[urdf\]: 'file': no such file"),
+        (lambda d: d["urdf"].update(up=[0, 0]), r"\[urdf\]: 'up' must be \[x, y, z\]"),
+        (lambda d: d["urdf"].update(up=[1, 0, 0]), r"\[urdf\]: 'up' .* must not be zero or run along"),
+        (lambda d: d["arm"]["right"]["urdf_joints"].__setitem__(1, "r_knee_y"), r"'r_knee_y' does not follow"),
+        (lambda d: d["arm"]["right"]["urdf_joints"].__setitem__(1, "r_wing"), r"the URDF has no joint 'r_wing'"),
+        (lambda d: d["arm"]["right"].update(elbow="r_shoulder_y"), r"\[arm.right\]: 'elbow' must be a later"),
+        (lambda d: d["arm"]["right"].pop("wrist"), r"\[arm.right\]: 'wrist' must be \[x, y, z\]"),
+        (lambda d: d["arm"]["right"].update(names=["a", "b"]), r"\[arm.right\]: 'names' must be 4 distinct"),
+        (lambda d: d["arm"].pop("left"), r"needs \[arm.right\] and \[arm.left\]"),
+        (lambda d: d["urdf"].update(mesh="x"), r"\[urdf\]: unknown keys \['mesh'\]"),
+    ],
+)
+def test_bad_urdf_sections_name_the_file_and_key(change, message):
+    with pytest.raises(RobotFileError, match=message) as e:
+        model_from_robot(parse_robot(_poppy_data(change), str(FILE)))
+    assert str(e.value).startswith(str(FILE))
+
+
+def test_a_missing_urdf_extra_gives_a_one_line_hint(monkeypatch):
+    monkeypatch.setitem(sys.modules, "yourdfpy", None)
+    with pytest.raises(ImportError, match=r"pip install 'telearm\[urdf\]'"):
+        load_robot_model(FILE)
