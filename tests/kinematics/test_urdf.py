@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-pytest.importorskip("yourdfpy", reason="the 'urdf' extra (yourdfpy) is not installed")
+pytest.importorskip("urchin", reason="the 'urdf' extra (urchin) is not installed")
 
 from telearm.kinematics import load_robot_model, model_from_robot, solve_path
 from telearm.kinematics.urdf import urdf_arms
@@ -47,21 +47,19 @@ def test_body_frame_of_poppy(urdf_and_frame):
 
 
 def test_chain_fk_matches_the_urdf_librarys_fk(urdf_and_frame):
+    """Elbow and wrist positions from ArmChain.fk against urchin's own FK of the whole robot."""
     u = urdf_and_frame
-    names = list(u.urdf.actuated_joint_names)
     rng = np.random.default_rng(11)
     for _ in range(40):
-        cfg = np.zeros(len(names))
+        cfg = {}
         qs = {}
         for side, arm in u.arms.items():
             q = rng.uniform(arm.lower, arm.upper)
             qs[side] = q
-            for name, v in zip(arm.native_names, q, strict=True):
-                cfg[names.index(name)] = v
-        u.urdf.update_cfg(cfg)
+            cfg.update(zip(arm.native_names, q.tolist(), strict=True))
+        fk = u.urdf.link_fk(cfg=cfg, use_names=True)
         for side, arm in u.arms.items():
-            prefix = side[0]
-            T = u.urdf.get_transform(f"{prefix}_forearm")
+            T = fk[f"{side[0]}_forearm"]
             elbow = u.B @ (T[:3, 3] - u.origin)
             wrist = u.B @ (T[:3, :3] @ [0.0, 0.21, 0.0] + T[:3, 3] - u.origin)
             seg = arm.fk(qs[side])
@@ -175,6 +173,6 @@ def test_bad_urdf_sections_name_the_file_and_key(change, message):
 
 
 def test_a_missing_urdf_extra_gives_a_one_line_hint(monkeypatch):
-    monkeypatch.setitem(sys.modules, "yourdfpy", None)
+    monkeypatch.setitem(sys.modules, "urchin", None)
     with pytest.raises(ImportError, match=r"pip install 'telearm\[urdf\]'"):
         load_robot_model(FILE)

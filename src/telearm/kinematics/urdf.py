@@ -1,4 +1,4 @@
-"""Arm chains from a robot's URDF, read with yourdfpy (the ``urdf`` extra), never by hand.
+"""Arm chains from a robot's URDF, read with urchin (the ``urdf`` extra), never by hand.
 
 A robot file names its URDF and, per arm, the URDF joints from the torso outwards::
 
@@ -39,14 +39,14 @@ _HINT = "URDF robots need the 'urdf' extra: pip install 'telearm[urdf]'"
 
 
 def load_urdf(path: Path) -> Any:
-    """The URDF parsed by yourdfpy, kinematics only: meshes (visual or collision) are not opened."""
+    """The URDF parsed by urchin, kinematics only: meshes (visual or collision) are not opened."""
     try:
-        import yourdfpy
+        import urchin
     except ImportError as e:
         raise ImportError(_HINT) from e
     try:
-        return yourdfpy.URDF.load(str(path), load_meshes=False, load_collision_meshes=False)
-    except (OSError, ValueError) as e:
+        return urchin.URDF.load(str(path), lazy_load_meshes=True)
+    except (OSError, ValueError, KeyError, SyntaxError) as e:  # lxml's parse errors are SyntaxErrors
         raise RobotFileError(f"{path}: not a usable URDF: {e}") from None
 
 
@@ -69,12 +69,12 @@ def _strip_side(name: str) -> str:
 
 def _check_serial(urdf: Any, joints: list[str], file: str, section: str) -> None:
     """Each joint's parent link is the previous joint's child, or reached from it through fixed joints only."""
-    by_child = {j.child: j for j in urdf.robot.joints}
+    by_child = {j.child: j for j in urdf.joints}
     for prev, nxt in itertools.pairwise(joints):
         link = urdf.joint_map[nxt].parent
         while link != urdf.joint_map[prev].child:
             j = by_child.get(link)
-            if j is None or j.type != "fixed":
+            if j is None or j.joint_type != "fixed":
                 raise RobotFileError(
                     f"{file}: {section}: 'urdf_joints': {nxt!r} does not follow {prev!r} in the URDF's tree"
                 )
@@ -94,9 +94,9 @@ def _urdf_arm(urdf: Any, side: str, raw: Any, file: str) -> dict[str, Any]:
     for j in joints:
         if j not in urdf.joint_map:
             raise RobotFileError(f"{file}: {section}: 'urdf_joints': the URDF has no joint {j!r}")
-        if urdf.joint_map[j].type not in ("revolute", "continuous"):
+        if urdf.joint_map[j].joint_type not in ("revolute", "continuous"):
             raise RobotFileError(
-                f"{file}: {section}: 'urdf_joints': {j!r} is {urdf.joint_map[j].type}, not a revolute joint"
+                f"{file}: {section}: 'urdf_joints': {j!r} is {urdf.joint_map[j].joint_type}, not a revolute joint"
             )
     if len(set(joints)) != len(joints):
         raise RobotFileError(f"{file}: {section}: 'urdf_joints' lists a joint twice")
@@ -161,10 +161,10 @@ def urdf_arms(section: Any, arm_raw: dict[str, Any], file: str, base: Path) -> U
     sides = {side_of(file, f"arm.{s}", s): _urdf_arm(urdf, s, raw, file) for s, raw in arm_raw.items()}
     if set(sides) != {"right", "left"}:
         raise RobotFileError(f"{file}: a URDF robot needs [arm.right] and [arm.left] (they define the body frame)")
-    urdf.update_cfg(np.zeros(len(urdf.actuated_joint_names)))
+    zero_pose = urdf.link_fk(use_names=True)  # every link's frame in the base link's, zero configuration
 
     def pose(link: str) -> FloatArray:
-        return np.asarray(urdf.get_transform(link), dtype=np.float64)  # the link's frame in the base frame
+        return np.asarray(zero_pose[link], dtype=np.float64)
 
     geo: dict[str, dict[str, Any]] = {}
     for side, arm in sides.items():
@@ -193,7 +193,8 @@ def urdf_arms(section: Any, arm_raw: dict[str, Any], file: str, base: Path) -> U
     arms = {}
     for side, g in geo.items():
         arm = sides[side]
-        limits = [urdf.joint_map[j].limit for j in arm["joints"]]
+        limits = [urdf.joint_map[j].limit if urdf.joint_map[j].joint_type == "revolute" else None
+                  for j in arm["joints"]]  # fmt: skip
         lower = [l.lower if l is not None and l.lower is not None else -np.inf for l in limits]
         upper = [l.upper if l is not None and l.upper is not None else np.inf for l in limits]
         arms[side] = ArmChain(
