@@ -125,24 +125,30 @@ def _paper(seg):
     ], axis=-1)  # fmt: skip
 
 
+#: From the hanging arm, the sign of each joint's motion that the paper's angle follows (forward swing, out to
+#: the side, forearm turned outward, elbow bent forward); Poppy's left joints turn the other way.
+SIGNS = {"right": (1.0, -1.0, 1.0, 1.0), "left": (-1.0, -1.0, -1.0, -1.0)}
+
+
 @pytest.mark.parametrize("side", ["right", "left"])
-def test_poppy_paper_angles_and_joints_agree_on_the_shoulder_pitch_and_elbow(poppy, side):
-    """From the hanging arm, swinging forward (Servo-1) and bending the elbow (Servo-4) send the same servo
-    value through the paper's map() as through the joint drive (Poppy's 3.3-degree offset aside)."""
+@pytest.mark.parametrize("joint", [0, 1, 2, 3])
+def test_poppy_paper_angles_and_joints_send_the_same_servo_value(poppy, side, joint):
+    """From the hanging arm, each servo's own motion sends the same value through the paper's map() as through
+    the joint drive, up to Poppy's 3.3-degree elbow offset (the Servo-3 sweep has the elbow bent 60 forward)."""
     arm = poppy.arms[side]
-    hang = poppy.servo_to_joints(np.array([s.rest for s in poppy.robot.servos]))[side]
-    sign = 1.0 if side == "right" else -1.0
-    paper_map = ServoMap(poppy.robot, tuple(f"{s}.{a}" for s in ("right", "left") for a in ("alpha", "beta", "gamma", "delta")))  # noqa: E501
-    k0 = 0 if side == "right" else 4
-    for joint, servo in ((0, 0), (3, 3)):
-        d = np.radians(np.linspace(5.0, 80.0, 16))
-        q = np.tile(hang, (d.size, 1))
-        q[:, joint] += sign * d
-        qs = {s: (q if s == side else np.tile(hang * 0, (d.size, 1))) for s in ("right", "left")}
-        by_joint = poppy.joints_to_servo(qs)[:, k0 + servo]
-        angles = np.tile(_paper(arm.fk(q)), 2)
-        by_paper = paper_map.unclamped(angles)[:, k0 + servo]
-        np.testing.assert_allclose(by_paper, by_joint, atol=3.5)
+    sign = SIGNS[side]
+    q = poppy.servo_to_joints(np.array([s.rest for s in poppy.robot.servos]))[side]
+    d = np.radians(np.linspace(5.0, 80.0, 16))
+    qs = np.tile(q, (d.size, 1))
+    if joint == 2:
+        qs[:, 3] += sign[3] * np.radians(60.0)
+    qs[:, joint] += sign[joint] * d
+    k = (0 if side == "right" else 4) + joint
+    both = {s: (qs if s == side else np.zeros_like(qs)) for s in ("right", "left")}
+    by_joint = poppy.joints_to_servo(both)[:, k]
+    channels = tuple(f"{s}.{a}" for s in ("right", "left") for a in ("alpha", "beta", "gamma", "delta"))
+    by_paper = ServoMap(poppy.robot, channels).unclamped(np.tile(_paper(arm.fk(qs)), 2))[:, k]
+    np.testing.assert_allclose(by_paper, by_joint, atol=3.5)
 
 
 def _poppy_data(change):
