@@ -155,3 +155,25 @@ def test_subproblem2_solves_both_branches():
     for s1, s2 in branches:
         np.testing.assert_allclose(rotate(a1, np.array(s1), rotate(a2, np.array(s2), p)), q, atol=1e-12)
     assert any(np.isclose(np.cos(s1 - t1), 1.0) and np.isclose(np.cos(s2 - t2), 1.0) for s1, s2 in branches)
+
+
+def test_any_other_chain_is_solved_by_least_squares():
+    """Three joints (a ball-less shoulder and an elbow): no closed form; least squares from the previous pose
+    follows a smooth reachable path exactly."""
+    from telearm.kinematics.arm_section import parse_arm
+
+    arm = parse_arm("three.toml", "right", {
+        "upper_arm": [0.0, -0.3, 0.0], "forearm": [0.0, -0.25, 0.0],
+        "joints": [
+            {"name": "pitch", "axis": [1.0, 0.0, 0.0], "limits": [-120.0, 120.0]},
+            {"name": "roll", "axis": [0.0, 0.0, 1.0], "limits": [-30.0, 150.0]},
+            {"name": "elbow", "axis": [1.0, 0.0, 0.0], "at": "elbow", "limits": [0.0, 140.0]},
+        ],
+    })  # fmt: skip
+    assert not arm.solver.closed_form
+    t = np.linspace(0.0, 1.0, 120)[:, None]
+    q_true = np.radians([10.0, 20.0, 30.0]) + t * np.radians([60.0, 50.0, 70.0])
+    seg = arm.fk(q_true)
+    r = solve_path(arm, seg.upper, seg.fore, q0=q_true[0])
+    assert r.reachable.all() and r.error.max() < 1e-6
+    np.testing.assert_allclose(r.q, q_true, atol=1e-5)

@@ -138,3 +138,15 @@ def test_load_robot_model_reads_a_path_or_a_robot(telebot):
     again = load_robot_model(str(ROBOTS / "telebot.toml"))
     assert again.joint_channels == telebot.joint_channels
     assert load_robot_model(telebot.robot).name == "Telebot"
+
+
+def test_a_joint_at_a_point_names_its_segment():
+    data = tomllib.loads((ROBOTS / "telebot.toml").read_text())
+    data["arm"]["right"]["joints"][3].update(at=[0.2, -0.3, 0.0], segment="fore")  # the elbow point, written out
+    same = model_from_robot(parse_robot(data, "x.toml")).arms["right"]
+    ref = model_from_robot(parse_robot(TELEBOT, "x.toml")).arms["right"]
+    q = np.random.default_rng(13).uniform(-1, 1, size=(20, 4))
+    np.testing.assert_allclose(same.fk(q).wrist, ref.fk(q).wrist, atol=1e-12)
+    data["arm"]["right"]["joints"][3].pop("segment")
+    with pytest.raises(RobotFileError, match=r"joint 'elbow': a joint 'at' a point needs segment"):
+        model_from_robot(parse_robot(data, "x.toml"))

@@ -111,11 +111,12 @@ def parse_arm(file: str, side: str, raw: Any) -> ArmChain:
             point, segment = elbow, "fore"
         elif isinstance(at, list):
             point = _vec3(file, where, "at", at)
-            segment = j.get("segment")
-            if segment not in ("upper", "fore"):
+            if j.get("segment") not in ("upper", "fore"):
                 raise RobotFileError(
-                    f"{file}: {where}: a joint 'at' a point needs segment = \"upper\" or \"fore\", got {segment!r}"
+                    f"{file}: {where}: a joint 'at' a point needs segment = \"upper\" or \"fore\", "
+                    f"got {j.get('segment')!r}"
                 )
+            segment = str(j["segment"])
         else:
             raise RobotFileError(f"{file}: {where}: 'at' must be \"shoulder\", \"elbow\" or [x, y, z], got {at!r}")
         if "segment" in j and j["segment"] != segment:

@@ -57,6 +57,7 @@ class ArmChain:
     source: str = ""
     #: Joint names as the robot's own description spells them (URDF joint names), if it has any.
     native_names: tuple[str, ...] = field(default=())
+    _solver: ArmSolver | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         J = len(self.joint_names)
@@ -67,14 +68,14 @@ class ArmChain:
             raise ValueError(f"{self.source}: arm {self.side}: n_upper must be 1..{J}, got {self.n_upper}")
         if not np.all(self.lower <= self.upper):
             raise ValueError(f"{self.source}: arm {self.side}: every lower limit must be <= its upper limit")
-        object.__setattr__(self, "_solver", None)
 
     @property
     def solver(self) -> ArmSolver:
         """The inverse kinematics of this chain (built on first use)."""
-        if self._solver is None:  # type: ignore[has-type]
+        if self._solver is None:
             object.__setattr__(self, "_solver", ArmSolver(self))
-        return self._solver  # type: ignore[has-type,no-any-return]
+        assert self._solver is not None
+        return self._solver
 
     @property
     def n_joints(self) -> int:

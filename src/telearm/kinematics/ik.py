@@ -255,7 +255,7 @@ class ArmSolver:
         if defined < tol:  # gimbal lock: the first shoulder angle is free; keep it
             t1 = subproblem1(a[1], self.u0, _rot(a[0], -prev[0], u))[0]
             shoulder = [(prev[0], t1)]
-        out = []
+        out: list[list[float]] = []
         for t0, t1 in shoulder:
             f_loc = _rot(a[1], -t1, _rot(a[0], -t0, f))  # the forearm in the upper arm's zero-pose frame
             elbow, defined_e = subproblem2(a[2], a[3], self.f0, f_loc)
@@ -285,15 +285,15 @@ class ArmSolver:
                     q = min(tries, key=lambda c: self.error(c, u, f))
             else:  # the closed form only seeds: refine the seeds nearest the previous pose first
                 seeds = sorted(inside, key=lambda c: self._distance(c, prev)) + outside
-                tries = []
+                refined: list[tuple[float, list[float]]] = []
                 for c in seeds:
                     q = self.refine(self._clip(c), u, f, iterations=12)
                     e = self.error(q, u, f)
                     if e < 1e-6:
                         break
-                    tries.append((e, q))
+                    refined.append((e, q))
                 else:
-                    q = min(tries, key=lambda t: t[0])[1]
+                    q = min(refined, key=lambda t: t[0])[1]
         err = self.error(q, u, f)
         return q, err <= reach_tol, err
 
