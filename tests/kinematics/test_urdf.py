@@ -9,6 +9,7 @@ import pytest
 
 pytest.importorskip("urchin", reason="the 'urdf' extra (urchin) is not installed")
 
+from telearm.errors import ExtraMissingError
 from telearm.kinematics import load_robot_model, model_from_robot, solve_path
 from telearm.kinematics.urdf import urdf_arms
 from telearm.servo import RobotFileError, ServoMap, parse_robot
@@ -34,11 +35,25 @@ def test_poppy_arms_are_the_urdfs_four_joints(poppy):
         assert arm.joint_names == tuple(f"{side}.{j}" for j in ("shoulder_y", "shoulder_x", "arm_z", "elbow_y"))
         assert arm.native_names == tuple(f"{prefix}_{j}" for j in ("shoulder_y", "shoulder_x", "arm_z", "elbow_y"))
         assert arm.n_upper == 3
-    # URDF limits, narrowed only where a telearm-ascii servo's 180-degree window is narrower.
-    np.testing.assert_allclose(np.degrees(poppy.arms["right"].lower), [-155.0, -90.0, -90.0, -1.0], atol=1e-6)
-    np.testing.assert_allclose(np.degrees(poppy.arms["right"].upper), [0.0, 90.0, 90.0, 148.0], atol=1e-6)
-    np.testing.assert_allclose(np.degrees(poppy.arms["left"].lower), [0.0, -90.0, -90.0, -148.0], atol=1e-6)
-    np.testing.assert_allclose(np.degrees(poppy.arms["left"].upper), [155.0, 90.0, 90.0, 1.0], atol=1e-6)
+    # The URDF's limits; the servos' limits are the same ones, so they narrow nothing.
+    np.testing.assert_allclose(np.degrees(poppy.arms["right"].lower), [-155.0, -110.0, -105.0, -1.0], atol=1e-6)
+    np.testing.assert_allclose(np.degrees(poppy.arms["right"].upper), [120.0, 105.0, 105.0, 148.0], atol=1e-6)
+    np.testing.assert_allclose(np.degrees(poppy.arms["left"].lower), [-120.0, -105.0, -105.0, -148.0], atol=1e-6)
+    np.testing.assert_allclose(np.degrees(poppy.arms["left"].upper), [155.0, 110.0, 105.0, 1.0], atol=1e-6)
+
+
+def test_poppy_is_driven_over_dynamixel_inside_the_urdf_limits(poppy):
+    robot = poppy.robot
+    assert (robot.protocol, robot.model) == ("dynamixel1", "MX-28")
+    assert sorted(s.id for s in robot.servos) == [41, 42, 43, 44, 51, 52, 53, 54]
+    # Every servo's limits are exactly its joint's URDF limits through the joint drive.
+    lo = np.array([s.limits[0] for s in robot.servos])
+    hi = np.array([s.limits[1] for s in robot.servos])
+    for side, arm in poppy.arms.items():
+        ends = poppy.joints_to_servo({s: (np.stack([arm.lower, arm.upper]) if s == side else np.zeros((2, 4)))
+                                      for s in ("right", "left")})  # fmt: skip
+        k = [i for i, s in enumerate(robot.servos) if s.joint and s.joint.startswith(side)]
+        np.testing.assert_allclose(np.sort(ends[:, k], axis=0), np.stack([lo[k], hi[k]]), atol=1e-9)
 
 
 def test_body_frame_of_poppy(urdf_and_frame):
@@ -81,12 +96,23 @@ def test_poppy_hangs_its_arms_at_the_rest_servo_values(poppy):
 def test_ik_round_trip_on_poppy(poppy, side):
     arm = poppy.arms[side]
     assert arm.solver.closed_form and not arm.solver.exact  # offsets: closed-form seed, least squares
-    q = np.random.default_rng(12).uniform(arm.lower, arm.upper, size=(400, 4))
+    rng = np.random.default_rng(12)
+    q = rng.uniform(arm.lower, arm.upper, size=(1500, 4))
     seg = arm.fk(q)
+    # Away from the singular poses (elbow within 10 degrees of straight, upper arm within 10 of the first
+    # shoulder axis), the round trip is exact.
+    bend = np.arccos(np.clip(np.sum(seg.upper * seg.fore, axis=-1), -1, 1))
+    lock = np.linalg.norm(np.cross(seg.upper, arm.axes[0]), axis=-1)
+    regular = (np.abs(np.sin(bend)) > np.sin(np.radians(10))) & (lock > np.sin(np.radians(10)))
+    near = q[regular] + rng.normal(0, 0.05, (regular.sum(), 4))
+    r = arm.solve(seg.upper[regular], seg.fore[regular], q_prev=near)
+    assert arm.within_limits(r.q).all() and r.reachable.all()
+    assert r.error.max() < 1e-6
+    # Everywhere, from the zero pose: inside the limits always, held angles cost little.
     r = arm.solve(seg.upper, seg.fore)
     assert arm.within_limits(r.q).all()
-    assert r.reachable.all()
-    assert np.percentile(r.error, 95) < 1e-6 and r.error.max() <= 0.05
+    assert r.reachable.mean() > 0.995
+    assert np.sqrt(np.mean(r.error**2)) < np.radians(1.0)
 
 
 def test_poppy_follows_a_smooth_path_without_jumps(poppy):
@@ -180,5 +206,6 @@ def test_bad_urdf_sections_name_the_file_and_key(change, message):
 
 def test_a_missing_urdf_extra_gives_a_one_line_hint(monkeypatch):
     monkeypatch.setitem(sys.modules, "urchin", None)
-    with pytest.raises(ImportError, match=r"pip install 'telearm\[urdf\]'"):
+    with pytest.raises(ExtraMissingError, match=r"pip install 'telearm\[urdf\]'") as e:
         load_robot_model(FILE)
+    assert "\n" not in str(e.value)

@@ -28,13 +28,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
-
-if TYPE_CHECKING:
-    from telearm.kinematics.chain import ArmChain
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
@@ -42,6 +39,33 @@ Vec = tuple[float, float, float]
 
 TWO_PI = 2.0 * math.pi
 _NO_LIMIT = 1e3  # the cost added to a candidate outside the limits (radians squared are far below it)
+
+
+class ArmChain(Protocol):
+    """What the solver reads from a chain (``telearm.kinematics.chain.ArmChain``, which builds on this module)."""
+
+    @property
+    def axes(self) -> FloatArray: ...
+    @property
+    def points(self) -> FloatArray: ...
+    @property
+    def shoulder(self) -> FloatArray: ...
+    @property
+    def elbow(self) -> FloatArray: ...
+    @property
+    def wrist(self) -> FloatArray: ...
+    @property
+    def lower(self) -> FloatArray: ...
+    @property
+    def upper(self) -> FloatArray: ...
+    @property
+    def n_upper(self) -> int: ...
+    @property
+    def n_joints(self) -> int: ...
+    @property
+    def zero(self) -> FloatArray: ...
+    @property
+    def solver(self) -> ArmSolver: ...
 
 
 @dataclass(frozen=True)
@@ -173,6 +197,10 @@ class ArmSolver:
         self.u0 = _unit(_add(self.elbow, self.shoulder, -1.0))
         self.f0 = _unit(_add(self.wrist, self.elbow, -1.0))
         self.closed_form, self.exact = self._layout()
+        #: How far the upper-arm rotation's axis is from the upper arm itself (0 in the paper's layout), radians.
+        self.offset = _angle(self.axes[2], self.u0) if self.closed_form else 0.0
+        if self.offset > math.pi / 2:
+            self.offset = math.pi - self.offset
 
     def _layout(self) -> tuple[bool, bool]:
         """Whether the closed form applies (the paper's layout: four joints, three before the elbow, the third
@@ -193,6 +221,12 @@ class ArmSolver:
             and abs(abs(_dot(a[2], self.u0)) - 1.0) < 1e-12
         )
         return True, exact
+
+    def _nearest(self, prev: list[float], tries: list[tuple[float, list[float]]]) -> list[float]:
+        """Of poses that miss the target, one with the smallest miss; of those within 0.01 rad of it, the one
+        nearest the previous pose (so a target just out of reach does not flip the arm to another branch)."""
+        least = min(e for e, _ in tries)
+        return min((c for e, c in tries if e <= least + 0.01), key=lambda c: self._distance(c, prev))
 
     def _distance(self, q: list[float], prev: list[float]) -> float:
         return sum((q[i] - prev[i]) ** 2 for i in range(self.J))
@@ -217,8 +251,11 @@ class ArmSolver:
         uu, ff, _, _ = self.directions(q)
         return max(_angle(uu, u), _angle(ff, f))
 
-    def refine(self, q: list[float], u: Vec, f: Vec, iterations: int, damping: float = 0.02) -> list[float]:
-        """Damped least squares on the two segment directions, inside the limits at every step."""
+    def refine(
+        self, q: list[float], u: Vec, f: Vec, iterations: int, damping: float = 0.02, held: set[int] | None = None
+    ) -> list[float]:
+        """Damped least squares on the two segment directions, inside the limits at every step; the ``held``
+        joints keep their values."""
         J = self.J
         lam = damping * damping
         for _ in range(iterations):
@@ -240,7 +277,10 @@ class ArmSolver:
                 d_u = _add(d_elbow, uu, -_dot(uu, d_elbow))
                 d_fv = _add(d_wrist, d_elbow, -1.0)
                 d_f = _add(d_fv, ff, -_dot(ff, d_fv))
-                cols.append((d_u[0] / lu, d_u[1] / lu, d_u[2] / lu, d_f[0] / lf, d_f[1] / lf, d_f[2] / lf))
+                if held and i in held:
+                    cols.append((0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
+                else:
+                    cols.append((d_u[0] / lu, d_u[1] / lu, d_u[2] / lu, d_f[0] / lf, d_f[1] / lf, d_f[2] / lf))
             # (J^T J + lam I) step = J^T err, by Gaussian elimination (J is 4 or so: numpy would cost more)
             A = [[sum(cols[r][k] * cols[c][k] for k in range(6)) + (lam if r == c else 0.0) for c in range(J)]
                  + [sum(cols[r][k] * err[k] for k in range(6))] for r in range(J)]  # fmt: skip
@@ -249,21 +289,52 @@ class ArmSolver:
         return q
 
     # -- the closed form ----------------------------------------------------------------------------------
-    def _candidates(self, u: Vec, f: Vec, prev: list[float], tol: float) -> list[list[float]]:
+    def _candidates(self, u: Vec, f: Vec, prev: list[float], tol: float) -> tuple[list[list[float]], set[int]]:
+        """The closed form's solutions, and which joints it held at their previous values (singular poses)."""
         a = self.axes
+        held: set[int] = set()
         shoulder, defined = subproblem2(a[0], a[1], self.u0, u)
         if defined < tol:  # gimbal lock: the first shoulder angle is free; keep it
             t1 = subproblem1(a[1], self.u0, _rot(a[0], -prev[0], u))[0]
             shoulder = [(prev[0], t1)]
+            held.add(0)
+        # Straight (or folded) elbow, judged on the target itself: the upper-arm rotation is free; keep it. A
+        # chain whose rotation axis is off its upper arm (Poppy) is singular that much further out.
+        zone = math.sin(min(tol + 2.0 * self.offset, math.pi / 2))
+        uf = _cross(u, f)
+        straight = math.sqrt(_dot(uf, uf)) < zone
+        if straight:
+            held.add(2)
         out: list[list[float]] = []
         for t0, t1 in shoulder:
             f_loc = _rot(a[1], -t1, _rot(a[0], -t0, f))  # the forearm in the upper arm's zero-pose frame
-            elbow, defined_e = subproblem2(a[2], a[3], self.f0, f_loc)
-            if defined_e < tol:  # straight elbow: the upper-arm rotation is free; keep it
-                t3 = subproblem1(a[3], self.f0, _rot(a[2], -prev[2], f_loc))[0]
-                elbow = [(prev[2], t3)]
+            if straight:
+                elbow = [(prev[2], subproblem1(a[3], self.f0, _rot(a[2], -prev[2], f_loc))[0])]
+            else:
+                elbow = subproblem2(a[2], a[3], self.f0, f_loc)[0]
             out.extend([t0, t1, t2, t3] for t2, t3 in elbow)
-        return out
+        return out, held
+
+    def _from_seeds(
+        self, inside: list[list[float]], outside: list[list[float]], held: set[int], u: Vec, f: Vec,
+        prev: list[float],
+    ) -> list[float]:
+        """The pose the closed form's candidates lead to: exact ones as they are, seeds refined."""
+        if self.exact:
+            if inside:
+                return min(inside, key=lambda c: self._distance(c, prev))
+            # nothing inside the limits: the nearest reachable pose
+            tries = [self.refine(self._clip(c), u, f, iterations=20, held=held) for c in outside]
+            return self._nearest(prev, [(self.error(c, u, f), c) for c in tries])
+        # the closed form only seeds: refine the seeds nearest the previous pose first
+        refined: list[tuple[float, list[float]]] = []
+        for c in sorted(inside, key=lambda c: self._distance(c, prev)) + outside:
+            q = self.refine(self._clip(c), u, f, iterations=12, held=held)
+            e = self.error(q, u, f)
+            if e < 1e-6:
+                return q
+            refined.append((e, q))
+        return self._nearest(prev, refined)
 
     def solve_one(
         self, u: Vec, f: Vec, prev: list[float], singular_tol: float, reach_tol: float
@@ -273,27 +344,18 @@ class ArmSolver:
         else:
             inside: list[list[float]] = []
             outside: list[list[float]] = []
-            for cand in self._candidates(u, f, prev, singular_tol):
+            cands, held = self._candidates(u, f, prev, singular_tol)
+            for cand in cands:
                 wrapped = [_wrap_near(cand[i], prev[i], self.lower[i], self.upper[i]) for i in range(self.J)]
                 q_c = [w for w, _ in wrapped]
                 (inside if all(ok for _, ok in wrapped) else outside).append(q_c)
-            if self.exact:
-                if inside:
-                    q = min(inside, key=lambda c: self._distance(c, prev))
-                else:  # nothing inside the limits: the nearest reachable pose
-                    tries = [self.refine(self._clip(c), u, f, iterations=20) for c in outside]
-                    q = min(tries, key=lambda c: self.error(c, u, f))
-            else:  # the closed form only seeds: refine the seeds nearest the previous pose first
-                seeds = sorted(inside, key=lambda c: self._distance(c, prev)) + outside
-                refined: list[tuple[float, list[float]]] = []
-                for c in seeds:
-                    q = self.refine(self._clip(c), u, f, iterations=12)
-                    e = self.error(q, u, f)
-                    if e < 1e-6:
-                        break
-                    refined.append((e, q))
-                else:
-                    q = min(refined, key=lambda t: t[0])[1]
+            q = self._from_seeds(inside, outside, held, u, f, prev)
+            if held:  # a held angle costs up to the tolerance, plus the chain's own elbow offset
+                reach_tol = max(reach_tol, singular_tol + 3.0 * self.offset)
+                if self.error(q, u, f) > reach_tol:  # holding made it unreachable: let the angle go
+                    free = self._from_seeds([], [self._clip(c) for c in inside + outside], set(), u, f, prev)
+                    if self.error(free, u, f) < self.error(q, u, f):
+                        q = free
         err = self.error(q, u, f)
         return q, err <= reach_tol, err
 

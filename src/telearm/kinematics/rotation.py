@@ -26,7 +26,8 @@ def cross(a: FloatArray, b: FloatArray) -> FloatArray:
 
 def dot(a: FloatArray, b: FloatArray) -> FloatArray:
     """``a . b`` on the last axis (broadcasting)."""
-    return np.sum(a * b, axis=-1)
+    out: FloatArray = np.sum(a * b, axis=-1)
+    return out
 
 
 def unit(v: FloatArray) -> FloatArray:
@@ -61,4 +62,5 @@ def rotate(axis: FloatArray, angle: FloatArray, v: FloatArray) -> FloatArray:
 
 def apply(R: FloatArray, v: FloatArray) -> FloatArray:
     """``R @ v`` for stacks of matrices (..., 3, 3) and vectors (..., 3)."""
-    return np.einsum("...ij,...j->...i", R, v)
+    out: FloatArray = np.einsum("...ij,...j->...i", R, v)
+    return out

@@ -26,6 +26,7 @@ from typing import Any
 
 import numpy as np
 
+from telearm.errors import ExtraMissingError
 from telearm.kinematics.arm_section import side_of
 from telearm.kinematics.chain import ArmChain
 from telearm.kinematics.rotation import cross, unit
@@ -43,7 +44,7 @@ def load_urdf(path: Path) -> Any:
     try:
         import urchin
     except ImportError as e:
-        raise ImportError(_HINT) from e
+        raise ExtraMissingError(f"{_HINT} ({e})") from None
     try:
         return urchin.URDF.load(str(path), lazy_load_meshes=True)
     except (OSError, ValueError, KeyError, SyntaxError) as e:  # lxml's parse errors are SyntaxErrors
@@ -57,7 +58,7 @@ def _closest_on_first(p1: FloatArray, a1: FloatArray, p2: FloatArray, a2: FloatA
     if nn < 1e-12:
         return p1
     t = float(np.dot(cross(p2 - p1, a2), n)) / nn
-    return p1 + t * a1  # type: ignore[no-any-return]
+    return p1 + t * a1
 
 
 def _strip_side(name: str) -> str:
