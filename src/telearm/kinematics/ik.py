@@ -107,6 +107,33 @@ def _rot(axis: Vec, t: float, v: Vec) -> Vec:
     )
 
 
+Mat = tuple[float, float, float, float, float, float, float, float, float]
+_EYE: Mat = (1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0)
+
+
+def _rot_mat(axis: Vec, t: float) -> Mat:
+    c, s = math.cos(t), math.sin(t)
+    C = 1.0 - c
+    x, y, z = axis
+    return (c + x * x * C, x * y * C - z * s, x * z * C + y * s,
+            y * x * C + z * s, c + y * y * C, y * z * C - x * s,
+            z * x * C - y * s, z * y * C + x * s, c + z * z * C)  # fmt: skip
+
+
+def _mul(A: Mat, B: Mat) -> Mat:
+    return (A[0] * B[0] + A[1] * B[3] + A[2] * B[6], A[0] * B[1] + A[1] * B[4] + A[2] * B[7],
+            A[0] * B[2] + A[1] * B[5] + A[2] * B[8],
+            A[3] * B[0] + A[4] * B[3] + A[5] * B[6], A[3] * B[1] + A[4] * B[4] + A[5] * B[7],
+            A[3] * B[2] + A[4] * B[5] + A[5] * B[8],
+            A[6] * B[0] + A[7] * B[3] + A[8] * B[6], A[6] * B[1] + A[7] * B[4] + A[8] * B[7],
+            A[6] * B[2] + A[7] * B[5] + A[8] * B[8])  # fmt: skip
+
+
+def _mv(A: Mat, v: Vec) -> Vec:
+    return (A[0] * v[0] + A[1] * v[1] + A[2] * v[2], A[3] * v[0] + A[4] * v[1] + A[5] * v[2],
+            A[6] * v[0] + A[7] * v[1] + A[8] * v[2])  # fmt: skip
+
+
 def _angle(a: Vec, b: Vec) -> float:
     """Angle between unit vectors, stable near 0 and pi."""
     x = _cross(a, b)
@@ -223,10 +250,12 @@ class ArmSolver:
         return True, exact
 
     def _nearest(self, prev: list[float], tries: list[tuple[float, list[float]]]) -> list[float]:
-        """Of poses that miss the target, one with the smallest miss; of those within 0.01 rad of it, the one
-        nearest the previous pose (so a target just out of reach does not flip the arm to another branch)."""
+        """Of poses that miss the target, one with the smallest miss; of those within 0.02 rad plus a quarter of
+        it, the one nearest the previous pose (a target out of reach must not flip the arm between branches that
+        miss it about equally)."""
         least = min(e for e, _ in tries)
-        return min((c for e, c in tries if e <= least + 0.01), key=lambda c: self._distance(c, prev))
+        margin = 0.02 + 0.25 * least
+        return min((c for e, c in tries if e <= least + margin), key=lambda c: self._distance(c, prev))
 
     def _distance(self, q: list[float], prev: list[float]) -> float:
         return sum((q[i] - prev[i]) ** 2 for i in range(self.J))
@@ -234,22 +263,46 @@ class ArmSolver:
     def _clip(self, q: list[float]) -> list[float]:
         return [min(max(x, lo), hi) for x, lo, hi in zip(q, self.lower, self.upper, strict=True)]
 
-    # -- forward kinematics on floats -------------------------------------------------------------------
-    def _move(self, x: Vec, q: list[float], n: int) -> Vec:
-        """Point ``x`` (zero pose) moved by joints ``0..n-1``."""
-        for k in range(n - 1, -1, -1):
+    # -- forward kinematics on floats --------------------------------------------------------------------
+    def _frames(self, q: list[float]) -> list[tuple[Mat, Vec]]:
+        """Cumulative rigid motions ``x -> R x + t`` of joints ``0..k-1``, for k = 0..J."""
+        R, t = _EYE, (0.0, 0.0, 0.0)
+        out = [(R, t)]
+        for k in range(self.J):
+            Rk = _rot_mat(self.axes[k], q[k])
             p = self.points[k]
-            x = _add(p, _rot(self.axes[k], q[k], _add(x, p, -1.0)))
-        return x
+            t = _add(_mv(R, _add(p, _mv(Rk, p), -1.0)), t)
+            R = _mul(R, Rk)
+            out.append((R, t))
+        return out
+
+    def _positions(self, frames: list[tuple[Mat, Vec]]) -> tuple[Vec, Vec]:
+        Re, te = frames[self.n_upper]
+        Rw, tw = frames[-1]
+        return _add(_mv(Re, self.elbow), te), _add(_mv(Rw, self.wrist), tw)
 
     def directions(self, q: list[float]) -> tuple[Vec, Vec, Vec, Vec]:
-        elbow = self._move(self.elbow, q, self.n_upper)
-        wrist = self._move(self.wrist, q, self.J)
+        elbow, wrist = self._positions(self._frames(q))
         return _unit(_add(elbow, self.shoulder, -1.0)), _unit(_add(wrist, elbow, -1.0)), elbow, wrist
 
     def error(self, q: list[float], u: Vec, f: Vec) -> float:
         uu, ff, _, _ = self.directions(q)
         return max(_angle(uu, u), _angle(ff, f))
+
+    def _dls_step(
+        self, cols: list[tuple[float, float, float, float, float, float]], err: list[float], lam: float,
+        fixed: set[int],
+    ) -> list[float]:
+        """``(J^T J + lam I) step = J^T err`` over the joints not ``fixed`` (their steps are 0), by Gaussian
+        elimination: J is 4 or so, where numpy would cost more than the arithmetic."""
+        free = [i for i in range(self.J) if i not in fixed]
+        A = [[sum(cols[r][k] * cols[c][k] for k in range(6)) + (lam if r == c else 0.0) for c in free]
+             + [sum(cols[r][k] * err[k] for k in range(6))] for r in free]  # fmt: skip
+        x = _solve_spd(A) if free else []
+        step = [0.0] * self.J
+        for i, v in zip(free, x, strict=True):
+            step[i] = v
+        return step
 
     def refine(
         self, q: list[float], u: Vec, f: Vec, iterations: int, damping: float = 0.02, held: set[int] | None = None
@@ -259,33 +312,40 @@ class ArmSolver:
         J = self.J
         lam = damping * damping
         for _ in range(iterations):
-            uu, ff, elbow, wrist = self.directions(q)
+            frames = self._frames(q)
+            elbow, wrist = self._positions(frames)
             du, dw = _add(elbow, self.shoulder, -1.0), _add(wrist, elbow, -1.0)
             lu, lf = math.sqrt(_dot(du, du)), math.sqrt(_dot(dw, dw))
-            err = [*(u[i] - uu[i] for i in range(3)), *(f[i] - ff[i] for i in range(3))]
+            uu = (du[0] / lu, du[1] / lu, du[2] / lu)
+            ff = (dw[0] / lf, dw[1] / lf, dw[2] / lf)
+            err = [u[0] - uu[0], u[1] - uu[1], u[2] - uu[2], f[0] - ff[0], f[1] - ff[1], f[2] - ff[2]]
             if max(abs(e) for e in err) < 1e-10:
                 break
             cols = []
             for i in range(J):
-                w = self.axes[i]
-                p = self.points[i]
-                for k in range(i - 1, -1, -1):  # joint i's axis and point, moved by the joints before it
-                    w = _rot(self.axes[k], q[k], w)
-                p = self._move(p, q, i)
+                R, t = frames[i]
+                w = _mv(R, self.axes[i])  # joint i's axis now, and a point on it
+                p = _add(_mv(R, self.points[i]), t)
                 d_wrist = _cross(w, _add(wrist, p, -1.0))
                 d_elbow = _cross(w, _add(elbow, p, -1.0)) if i < self.n_upper else (0.0, 0.0, 0.0)
                 d_u = _add(d_elbow, uu, -_dot(uu, d_elbow))
                 d_fv = _add(d_wrist, d_elbow, -1.0)
                 d_f = _add(d_fv, ff, -_dot(ff, d_fv))
-                if held and i in held:
-                    cols.append((0.0, 0.0, 0.0, 0.0, 0.0, 0.0))
-                else:
-                    cols.append((d_u[0] / lu, d_u[1] / lu, d_u[2] / lu, d_f[0] / lf, d_f[1] / lf, d_f[2] / lf))
-            # (J^T J + lam I) step = J^T err, by Gaussian elimination (J is 4 or so: numpy would cost more)
-            A = [[sum(cols[r][k] * cols[c][k] for k in range(6)) + (lam if r == c else 0.0) for c in range(J)]
-                 + [sum(cols[r][k] * err[k] for k in range(6))] for r in range(J)]  # fmt: skip
-            step = _solve_spd(A)
-            q = [min(max(q[i] + step[i], self.lower[i]), self.upper[i]) for i in range(J)]
+                cols.append((d_u[0] / lu, d_u[1] / lu, d_u[2] / lu, d_f[0] / lf, d_f[1] / lf, d_f[2] / lf))
+            fixed = set(held) if held else set()
+            step = self._dls_step(cols, err, lam, fixed)
+            # A joint at a limit that the step pushes further out stays there; the others are solved without it.
+            pinned = {
+                i for i in range(J)
+                if i not in fixed
+                and ((q[i] <= self.lower[i] and step[i] < 0.0) or (q[i] >= self.upper[i] and step[i] > 0.0))
+            }  # fmt: skip
+            if pinned:
+                step = self._dls_step(cols, err, lam, fixed | pinned)
+            moved = [min(max(q[i] + step[i], self.lower[i]), self.upper[i]) for i in range(J)]
+            if max(abs(moved[i] - q[i]) for i in range(J)) < 1e-9:  # converged, or pinned at the limits
+                return moved
+            q = moved
         return q
 
     # -- the closed form ----------------------------------------------------------------------------------
@@ -323,10 +383,8 @@ class ArmSolver:
         if self.exact:
             if inside:
                 return min(inside, key=lambda c: self._distance(c, prev))
-            # nothing inside the limits: the nearest reachable pose
-            tries = [self.refine(self._clip(c), u, f, iterations=20, held=held) for c in outside]
-            return self._nearest(prev, [(self.error(c, u, f), c) for c in tries])
-        # the closed form only seeds: refine the seeds nearest the previous pose first
+            return self._out_of_reach(outside, held, u, f, prev)
+        # the closed form only seeds: refine the seeds nearest the previous pose first, take the first that lands
         refined: list[tuple[float, list[float]]] = []
         for c in sorted(inside, key=lambda c: self._distance(c, prev)) + outside:
             q = self.refine(self._clip(c), u, f, iterations=12, held=held)
@@ -335,6 +393,15 @@ class ArmSolver:
                 return q
             refined.append((e, q))
         return self._nearest(prev, refined)
+
+    def _out_of_reach(
+        self, outside: list[list[float]], held: set[int], u: Vec, f: Vec, prev: list[float]
+    ) -> list[float]:
+        """Nothing inside the limits: the nearest reachable pose, refined from the two candidates that miss least
+        once pulled inside the limits, and from the previous pose (which keeps a pose held at a limit there)."""
+        seeds = sorted((self._clip(c) for c in outside), key=lambda c: self.error(c, u, f))[:2]
+        tries = [self.refine(c, u, f, iterations=10, held=held) for c in [*seeds, self._clip(prev)]]
+        return self._nearest(prev, [(self.error(c, u, f), c) for c in tries])
 
     def solve_one(
         self, u: Vec, f: Vec, prev: list[float], singular_tol: float, reach_tol: float

@@ -1,0 +1,120 @@
+"""Inverse kinematics on a real recording: per-frame cost beside the paper's VA, and how well each robot follows.
+
+    .venv/bin/python bench/kinematics.py [--input FILE] [--repeat 5] [--json out.json]
+
+For every frame of the recording (default: the bundled KERAAL Kinect take) the operator's upper arm and
+forearm directions in the body frame are solved for each robot's arms, frame after frame from the previous
+solution (as the pipeline does). Printed per robot: microseconds per frame for both arms (best of --repeat),
+the paper's VA on the same frames one at a time for scale, the direction error of the solution (forward
+kinematics against the operator's segments: median, p90, max over both arms' upper arms and forearms), the
+share of arm-frames out of reach, and flips: frames where a robot segment turns by more than 30 degrees while
+the operator's turns by less than 5 (issue 12's definition). Timings are
+wall-clock on a shared machine: compare rows of one run, not across runs.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+
+from telearm.formats import read_skeletons
+from telearm.kinematics import RobotModel, load_robot_model, solve_path
+from telearm.skeleton import SkeletonSequence
+from telearm.vectorize.paper import PaperVectorizer, body_rotation
+
+ROOT = Path(__file__).resolve().parents[1]
+DEMO = ROOT / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
+ROBOTS = {"telebot": ROOT / "robots" / "telebot.toml", "poppy": ROOT / "robots" / "poppy_humanoid" / "poppy.toml"}
+
+
+def operator_segments(seq: SkeletonSequence) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Unit upper-arm and forearm directions (T, 3) per arm, in the body frame the paper's VA uses."""
+
+    def joint(name: str) -> np.ndarray:
+        return seq.positions[:, seq.joint_set.names.index(name)]
+
+    R = body_rotation(joint("ShoulderLeft"), joint("ShoulderRight"), joint("SpineShoulder"), joint("SpineBase"))
+    out = {}
+    for side, cap in (("right", "Right"), ("left", "Left")):
+        s, e, w = joint(f"Shoulder{cap}"), joint(f"Elbow{cap}"), joint(f"Wrist{cap}")
+        up = np.einsum("tji,tj->ti", R, e - s)
+        fo = np.einsum("tji,tj->ti", R, w - e)
+        out[side] = (up / np.linalg.norm(up, axis=-1, keepdims=True),
+                     fo / np.linalg.norm(fo, axis=-1, keepdims=True))  # fmt: skip
+    return out
+
+
+def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
+
+
+def follow(model: RobotModel, segs: dict[str, tuple[np.ndarray, np.ndarray]], repeat: int) -> dict[str, float]:
+    best = np.inf
+    results = {}
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        results = {side: solve_path(arm, *segs[side]) for side, arm in model.arms.items()}
+        best = min(best, time.perf_counter() - t0)
+    T = next(iter(segs.values()))[0].shape[0]
+    errors, out, flips = [], 0, 0
+    for side, r in results.items():
+        fk = model.arms[side].fk(r.q)
+        for robot, operator in ((fk.upper, segs[side][0]), (fk.fore, segs[side][1])):
+            errors.append(_angles(robot, operator))
+            turn = _angles(robot[1:], robot[:-1])
+            flips += int(np.sum((turn > 30.0) & (_angles(operator[1:], operator[:-1]) < 5.0)))
+        out += int((~r.reachable).sum())
+    err = np.concatenate(errors)
+    return {
+        "ik_us_per_frame": best / T * 1e6,
+        "error_median_deg": float(np.median(err)),
+        "error_p90_deg": float(np.percentile(err, 90)),
+        "error_max_deg": float(err.max()),
+        "out_of_reach_share": out / (T * len(results)),
+        "flips": flips,
+    }
+
+
+def paper_va_us(seq: SkeletonSequence, repeat: int) -> float:
+    va = PaperVectorizer()
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for t in range(len(seq.timestamps)):
+            va.compute(seq.positions[t], seq.confidence[t], seq.joint_set)
+        best = min(best, time.perf_counter() - t0)
+    return best / len(seq.timestamps) * 1e6
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--input", default=str(DEMO))
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--json", help="also write the rows here")
+    args = ap.parse_args(argv)
+    seq = read_skeletons(args.input)
+    segs = operator_segments(seq)
+    rows = [{"what": "paper VA, one frame at a time", "us_per_frame": paper_va_us(seq, args.repeat)}]
+    for name, path in ROBOTS.items():
+        row = follow(load_robot_model(path), segs, args.repeat)
+        rows.append({"what": f"IK {name}, both arms", "us_per_frame": row.pop("ik_us_per_frame"), **row})
+    print(f"{Path(args.input).name}: {len(seq.timestamps)} frames")
+    print(f"{'what':<32} {'us/frame':>9} {'err med':>8} {'err p90':>8} {'err max':>8} {'out':>6} {'flips':>6}")
+    for r in rows:
+        if "error_median_deg" in r:
+            print(f"{r['what']:<32} {r['us_per_frame']:>9.0f} {r['error_median_deg']:>8.2f} "
+                  f"{r['error_p90_deg']:>8.2f} {r['error_max_deg']:>8.2f} {r['out_of_reach_share']:>6.1%} "
+                  f"{r['flips']:>6d}")  # fmt: skip
+        else:
+            print(f"{r['what']:<32} {r['us_per_frame']:>9.0f}")
+    if args.json:
+        Path(args.json).write_text(json.dumps(rows, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
