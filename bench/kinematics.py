@@ -4,11 +4,11 @@
 
 For every frame of the recording (default: the bundled KERAAL Kinect take) the operator's upper arm and
 forearm directions in the body frame are solved for each robot's arms, frame after frame from the previous
-solution (as the pipeline does). Printed per robot: microseconds per frame for both arms (best of --repeat),
-the paper's VA on the same frames one at a time for scale, the direction error of the solution (forward
-kinematics against the operator's segments: median, p90, max over both arms' upper arms and forearms), the
-share of arm-frames out of reach, and flips: frames where a robot segment turns by more than 30 degrees while
-the operator's turns by less than 5 (issue 12's definition). Timings are
+solution (as the pipeline does). Printed per robot: microseconds per frame for both arms (mean, median, p99;
+per frame the best of --repeat runs), the paper's VA on the same frames one at a time for scale, the direction
+error of the solution (forward kinematics against the operator's segments: median, p90, max over both arms'
+upper arms and forearms), the share of arm-frames out of reach, and flips: frames where a robot segment turns
+by more than 30 degrees while the operator's turns by less than 5 (issue 12's definition). Timings are
 wall-clock on a shared machine: compare rows of one run, not across runs.
 """
 
@@ -49,16 +49,26 @@ def operator_segments(seq: SkeletonSequence) -> dict[str, tuple[np.ndarray, np.n
 
 
 def _angles(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
+    out: np.ndarray = np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b), axis=-1), np.sum(a * b, axis=-1)))
+    return out
+
+
+def _per_frame_us(model: RobotModel, segs: dict[str, tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+    """Microseconds per frame for both arms, each frame solved from the previous solution (as the pipeline)."""
+    T = next(iter(segs.values()))[0].shape[0]
+    prev = {side: arm.zero for side, arm in model.arms.items()}
+    out = np.empty(T)
+    for t in range(T):
+        t0 = time.perf_counter()
+        for side, arm in model.arms.items():
+            prev[side] = arm.solve(segs[side][0][t], segs[side][1][t], prev[side]).q
+        out[t] = (time.perf_counter() - t0) * 1e6
+    return out
 
 
 def follow(model: RobotModel, segs: dict[str, tuple[np.ndarray, np.ndarray]], repeat: int) -> dict[str, float]:
-    best = np.inf
-    results = {}
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        results = {side: solve_path(arm, *segs[side]) for side, arm in model.arms.items()}
-        best = min(best, time.perf_counter() - t0)
+    cost = np.min([_per_frame_us(model, segs) for _ in range(repeat)], axis=0)  # per frame, best of the runs
+    results = {side: solve_path(arm, *segs[side]) for side, arm in model.arms.items()}
     T = next(iter(segs.values()))[0].shape[0]
     errors, out, flips = [], 0, 0
     for side, r in results.items():
@@ -70,7 +80,9 @@ def follow(model: RobotModel, segs: dict[str, tuple[np.ndarray, np.ndarray]], re
         out += int((~r.reachable).sum())
     err = np.concatenate(errors)
     return {
-        "ik_us_per_frame": best / T * 1e6,
+        "ik_us_per_frame": float(np.mean(cost)),
+        "ik_us_median": float(np.median(cost)),
+        "ik_us_p99": float(np.percentile(cost, 99)),
         "error_median_deg": float(np.median(err)),
         "error_p90_deg": float(np.percentile(err, 90)),
         "error_max_deg": float(err.max()),
@@ -79,15 +91,18 @@ def follow(model: RobotModel, segs: dict[str, tuple[np.ndarray, np.ndarray]], re
     }
 
 
-def paper_va_us(seq: SkeletonSequence, repeat: int) -> float:
+def paper_va_us(seq: SkeletonSequence, repeat: int) -> np.ndarray:
+    """Microseconds per frame of the paper's VA, one frame at a time, best of the runs per frame."""
     va = PaperVectorizer()
-    best = np.inf
+    runs = []
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        out = np.empty(len(seq.timestamps))
         for t in range(len(seq.timestamps)):
+            t0 = time.perf_counter()
             va.compute(seq.positions[t], seq.confidence[t], seq.joint_set)
-        best = min(best, time.perf_counter() - t0)
-    return best / len(seq.timestamps) * 1e6
+            out[t] = (time.perf_counter() - t0) * 1e6
+        runs.append(out)
+    return np.min(runs, axis=0)  # type: ignore[no-any-return]
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -98,19 +113,22 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     seq = read_skeletons(args.input)
     segs = operator_segments(seq)
-    rows = [{"what": "paper VA, one frame at a time", "us_per_frame": paper_va_us(seq, args.repeat)}]
+    va = paper_va_us(seq, args.repeat)
+    rows: list[dict[str, object]] = [{"what": "paper VA, one frame at a time", "us_per_frame": float(np.mean(va)),
+                                      "us_median": float(np.median(va)), "us_p99": float(np.percentile(va, 99))}]
     for name, path in ROBOTS.items():
         row = follow(load_robot_model(path), segs, args.repeat)
-        rows.append({"what": f"IK {name}, both arms", "us_per_frame": row.pop("ik_us_per_frame"), **row})
+        rows.append({"what": f"IK {name}, both arms", "us_per_frame": row.pop("ik_us_per_frame"),
+                     "us_median": row.pop("ik_us_median"), "us_p99": row.pop("ik_us_p99"), **row})  # fmt: skip
     print(f"{Path(args.input).name}: {len(seq.timestamps)} frames")
-    print(f"{'what':<32} {'us/frame':>9} {'err med':>8} {'err p90':>8} {'err max':>8} {'out':>6} {'flips':>6}")
+    print(f"{'what':<30} {'us mean':>8} {'median':>7} {'p99':>7} {'err med':>8} {'err p90':>8} {'err max':>8} "
+          f"{'out':>6} {'flips':>6}")  # fmt: skip
     for r in rows:
+        line = f"{r['what']:<30} {r['us_per_frame']:>8.0f} {r['us_median']:>7.0f} {r['us_p99']:>7.0f}"
         if "error_median_deg" in r:
-            print(f"{r['what']:<32} {r['us_per_frame']:>9.0f} {r['error_median_deg']:>8.2f} "
-                  f"{r['error_p90_deg']:>8.2f} {r['error_max_deg']:>8.2f} {r['out_of_reach_share']:>6.1%} "
-                  f"{r['flips']:>6d}")  # fmt: skip
-        else:
-            print(f"{r['what']:<32} {r['us_per_frame']:>9.0f}")
+            line += (f" {r['error_median_deg']:>8.2f} {r['error_p90_deg']:>8.2f} {r['error_max_deg']:>8.2f}"
+                     f" {r['out_of_reach_share']:>6.1%} {r['flips']:>6d}")  # fmt: skip
+        print(line)
     if args.json:
         Path(args.json).write_text(json.dumps(rows, indent=2))
     return 0

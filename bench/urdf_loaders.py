@@ -20,6 +20,7 @@ import json
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 URDF = ROOT / "robots" / "poppy_humanoid" / "Poppy_Humanoid.URDF"
@@ -93,7 +94,7 @@ print(json.dumps({{"fk_us_per_pose": best / len(Q) * 1e6}}))
 """
 
 
-def _json(python: str, code: str) -> dict:
+def _json(python: str, code: str) -> dict[str, Any]:
     out = subprocess.run([python, "-c", code], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])  # type: ignore[no-any-return]
 
@@ -102,7 +103,7 @@ def _load_seconds(python: str, name: str, urdf: str, repeat: int) -> float:
     code = "import time; t0 = time.perf_counter()\n" + LOAD[name].format(urdf=urdf) + (
         "\nimport json; print(json.dumps({'s': time.perf_counter() - t0}))"
     )
-    times = sorted(_json(python, code)["s"] for _ in range(repeat))
+    times = sorted(float(_json(python, code)["s"]) for _ in range(repeat))
     return times[len(times) // 2]
 
 
