@@ -163,8 +163,8 @@ def test_joint_channels_drive_servos_through_the_joint_drive():
     by_joint = ServoMap(robot, ("right.j2", "right.j1"))
     assert by_joint.by_joint
     out, clamped = by_joint.apply(np.array([[100.0, 30.0], [-30.0, 0.0]]))
-    # servo 1: 180 - j1 + trim; servo 2: 90 + j2 (invert belongs to the paper's map), clamped to its limits
-    np.testing.assert_allclose(out, [[152.0, 170.0], [180.0, 60.0]])
+    # servo 1: 180 - j1 + trim; servo 2, inverted: 90 - j2; both clamped to their limits
+    np.testing.assert_allclose(out, [[152.0, 10.0], [180.0, 120.0]])
     np.testing.assert_array_equal(clamped, [[False, True], [True, False]])
     by_angle = ServoMap(robot, ("a", "b"))  # the paper's path is unchanged
     assert not by_angle.by_joint

@@ -45,10 +45,16 @@ class ServoSpec:
     rest: float = 90.0
     pulse_range_us: tuple[float, float] = (500.0, 2500.0)
     #: The arm chain's joint this servo drives (``right.shoulder_pitch``), if any, and how:
-    #: ``servo = joint_zero + joint_scale * joint_degrees + trim`` (docs/kinematics.md).
+    #: ``servo = joint_zero + joint_gain * joint_degrees + trim`` (docs/kinematics.md).
     joint: str | None = None
     joint_zero: float = 90.0
     joint_scale: float = 1.0
+
+    @property
+    def joint_gain(self) -> float:
+        """Servo degrees per joint degree: ``joint_scale``, reversed when the servo is ``invert``-ed (a servo
+        mounted the other way round, as calibration finds it)."""
+        return -self.joint_scale if self.invert else self.joint_scale
 
     def pulse_us(self, angle: float) -> float:
         """Servo degrees (0..180) to pulse width, as the controller does (docs/protocol.md)."""
@@ -86,8 +92,8 @@ class ServoMap:
     """Maps angle channels onto a robot's servos, vectorised over leading axes.
 
     When every servo names a ``joint`` and the channels are those joints (degrees), each servo is
-    ``joint_zero + joint_scale * joint + trim``; otherwise the channels are the paper's angles and each servo
-    is the paper's ``map()`` of its ``angle`` (with ``invert``). Limits clamp both.
+    ``joint_zero + joint_gain * joint + trim``; otherwise the channels are the paper's angles and each servo
+    is the paper's ``map()`` of its ``angle``. ``invert`` reverses both; limits clamp both.
     """
 
     def __init__(self, robot: Robot, channels: tuple[str, ...]) -> None:
@@ -96,7 +102,7 @@ class ServoMap:
         trim = np.array([x.trim for x in s])
         if self.by_joint:
             self.columns = np.array([channels.index(str(x.joint)) for x in s])
-            self._scale = np.array([x.joint_scale for x in s])
+            self._scale = np.array([x.joint_gain for x in s])
             self._offset = np.array([x.joint_zero for x in s]) + trim
         else:
             missing = [x.channel for x in s if x.channel not in channels]

@@ -150,3 +150,15 @@ def test_a_joint_at_a_point_names_its_segment():
     data["arm"]["right"]["joints"][3].pop("segment")
     with pytest.raises(RobotFileError, match=r"joint 'elbow': a joint 'at' a point needs segment"):
         model_from_robot(parse_robot(data, "x.toml"))
+
+
+def test_an_inverted_servo_turns_its_joint_the_other_way():
+    data = tomllib.loads((ROBOTS / "telebot.toml").read_text())
+    data["servo"][3]["invert"] = True  # Servo-4, mounted the other way round: servo = 90 - elbow
+    m = model_from_robot(parse_robot(data, "x.toml"))
+    q = {"right": np.radians([[0.0, 0.0, 0.0, 30.0]]), "left": np.zeros((1, 4))}
+    servo = m.joints_to_servo(q)
+    np.testing.assert_allclose(servo[0, 3], 60.0)
+    mapped, _ = ServoMap(m.robot, m.joint_channels).apply(np.degrees(np.concatenate([q["right"], q["left"]], -1)))
+    np.testing.assert_allclose(mapped, servo)
+    np.testing.assert_allclose(m.servo_to_joints(servo)["right"], q["right"], atol=1e-12)

@@ -2,8 +2,8 @@
 
 ``load_robot_model`` reads a robot file's ``[arm.<side>]`` sections (written out joint by joint, or taken from
 the URDF the file's ``[urdf]`` section names). The chains' joint limits are narrowed to what each joint's servo
-can reach (``limits`` through ``joint_zero``/``joint_scale``/``trim``), so a solver that respects the chain's
-limits never asks a servo for more than it is allowed to do.
+can reach (its ``limits`` through ``joint_zero``, ``joint_scale``, ``invert`` and ``trim``), so a solver that
+respects the chain's limits never asks a servo for more than it is allowed to do.
 """
 
 from __future__ import annotations
@@ -37,7 +37,7 @@ class RobotModel:
     def servo_to_joints(self, servo_deg: FloatArray) -> dict[str, FloatArray]:
         """Joint angles (radians) per arm, (..., J), from servo degrees (..., S) in the robot's servo order.
 
-        The inverse of the joint drive ``servo = joint_zero + joint_scale * joint + trim``: for forward
+        The inverse of the joint drive ``servo = joint_zero + joint_gain * joint + trim``: for forward
         kinematics of the commands actually sent. A joint no servo drives stays at its zero pose; NaN stays NaN.
         """
         if self.robot is None:
@@ -53,7 +53,7 @@ class RobotModel:
                 continue
             side = s.joint.split(".")[0]
             j = self.arms[side].joint_names.index(s.joint)
-            out[side][..., j] = np.radians((servo_deg[..., k] - s.joint_zero - s.trim) / s.joint_scale)
+            out[side][..., j] = np.radians((servo_deg[..., k] - s.joint_zero - s.trim) / s.joint_gain)
         return out
 
     def joints_to_servo(self, q: dict[str, FloatArray]) -> FloatArray:
@@ -66,13 +66,13 @@ class RobotModel:
                 raise ValueError(f"{self.name}: servo {s.id} drives no joint")
             side = s.joint.split(".")[0]
             j = self.arms[side].joint_names.index(s.joint)
-            cols.append(s.joint_zero + s.joint_scale * np.degrees(q[side][..., j]) + s.trim)
+            cols.append(s.joint_zero + s.joint_gain * np.degrees(q[side][..., j]) + s.trim)
         return np.stack(cols, axis=-1)
 
 
 def _servo_window(s: ServoSpec) -> tuple[float, float]:
     """The joint range (radians) the servo's limits allow."""
-    a, b = ((lim - s.joint_zero - s.trim) / s.joint_scale for lim in s.limits)
+    a, b = ((lim - s.joint_zero - s.trim) / s.joint_gain for lim in s.limits)
     return float(np.radians(min(a, b))), float(np.radians(max(a, b)))
 
 
