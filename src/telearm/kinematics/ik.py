@@ -9,16 +9,18 @@ Two solvers, one entry point (:func:`solve_arm`, i.e. ``ArmChain.solve``):
   and the candidate nearest to the previous pose inside the limits wins. That is what keeps the output
   signed and continuous: no fold at 0/180, no branch flip.
 * damped least squares on the two directions, for any other chain (a URDF's offsets), seeded by the closed
-  form when the chain is close to the paper's layout, with the limits enforced at every step.
+  form when the chain is close to the paper's layout; a joint at a limit that a step would push further out
+  stays there while the others are solved (an active set).
 
 Singular poses: where a joint's angle does not change the pose (straight elbow: the upper-arm rotation;
 upper arm along the first shoulder axis: gimbal lock), that angle keeps its previous value and the other one
 of its pair is solved for it; within ``singular_tol`` radians of the singular pose too, since the exact
 solution swings there faster than any servo can follow. The direction error this costs is at most
-``singular_tol``.
+``singular_tol`` (plus the chain's own offset of its rotation axis from its upper arm, 0 in the paper's layout).
 
-Limits: when no exact solution is inside the limits, the nearest reachable pose (smallest direction error)
-is returned and flagged ``reachable = False``.
+Limits: when no exact solution is inside the limits, the nearest reachable pose is returned and flagged
+``reachable = False``; of poses that miss about equally, the one nearest the previous pose, so a target out of
+reach does not flip the arm between branches.
 
 The solver works one pose at a time on plain floats: the pipeline solves one frame at a time, where numpy's
 per-call overhead would cost more than the arithmetic. Poses on leading axes are solved one after another.
