@@ -174,6 +174,8 @@ def _wrap_near(theta: float, ref: float, lo: float, hi: float) -> tuple[float, b
     """``theta`` plus the multiple of 2 pi nearest to ``ref`` inside [lo, hi], or nearest to ``ref`` (and
     False) when no turn of it is inside."""
     near = theta + TWO_PI * round((ref - theta) / TWO_PI)
+    if lo - 1e-12 <= near <= hi + 1e-12:
+        return near, True  # the turn nearest to ref is inside: nothing can beat it
     best, best_cost, inside = near, math.inf, False
     for k in (0.0, -1.0, 1.0, -2.0, 2.0):
         t = near + k * TWO_PI
