@@ -169,3 +169,12 @@ def test_joint_channels_drive_servos_through_the_joint_drive():
     by_angle = ServoMap(robot, ("a", "b"))  # the paper's path is unchanged
     assert not by_angle.by_joint
     np.testing.assert_allclose(by_angle.unclamped(np.array([30.0, 30.0])), [32.0, 150.0])
+
+
+def test_joint_drive_defaults_come_from_the_defaults_table():
+    robot = parse_robot({
+        "defaults": {"joint_zero": 180.0, "joint_scale": -1.0},
+        "servo": [{"id": 1, "angle": "a", "joint": "right.j1"}, {"id": 2, "angle": "b", "joint_scale": 2.0,
+                                                                  "joint": "right.j2"}],
+    })  # fmt: skip
+    assert [(s.joint_zero, s.joint_scale) for s in robot.servos] == [(180.0, -1.0), (180.0, 2.0)]
