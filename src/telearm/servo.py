@@ -184,7 +184,7 @@ _SERVO_KEYS = {
 _DEFAULT_KEYS = _SERVO_KEYS - {"id", "name", "angle", "joint"}
 _ROBOT_KEYS = {"name", "protocol", "model", "baud", "checksum"}
 _SAFETY_KEYS = {"rest_after_s", "rest_speed"}
-_SECTIONS = {"robot", "safety", "defaults", "servo", "arm", "urdf"}  # [arm.*], [urdf]: the kinematics (issue 12)
+_SECTIONS = {"robot", "safety", "defaults", "servo", "arm", "urdf"}  # [arm.*], [urdf]: kinematics (issue 12)
 
 
 def _check_keys(file: str, where: str, table: Any, allowed: set[str]) -> dict[str, Any]:
@@ -218,8 +218,9 @@ def _protocol(file: str, head: dict[str, Any]) -> tuple[str, str | None, WirePro
         raise RobotFileError(f"{file}: [robot]: {e}") from None
 
 
-def _joint_keys(file: str, where: str, raw: dict[str, Any]) -> dict[str, Any]:
-    """The servo's joint drive (``joint``, ``joint_zero``, ``joint_scale``); the chain itself is kinematics'."""
+def _joint_keys(file: str, where: str, raw: dict[str, Any], merged: dict[str, Any]) -> dict[str, Any]:
+    """The servo's joint drive (``joint``; ``joint_zero``, ``joint_scale`` also from ``[defaults]``); the chain
+    itself is kinematics'."""
     if "joint" not in raw:
         stray = sorted({"joint_zero", "joint_scale"} & set(raw))
         if stray:
@@ -228,10 +229,10 @@ def _joint_keys(file: str, where: str, raw: dict[str, Any]) -> dict[str, Any]:
     joint = raw["joint"]
     if not isinstance(joint, str) or joint.count(".") != 1:
         raise RobotFileError(f"{file}: {where}: 'joint' must name an arm joint (\"right.elbow\"), got {joint!r}")
-    scale = _number(file, where, "joint_scale", raw.get("joint_scale", 1.0))
+    scale = _number(file, where, "joint_scale", merged.get("joint_scale", 1.0))
     if scale == 0.0:
         raise RobotFileError(f"{file}: {where}: 'joint_scale' must not be 0")
-    return {"joint": joint, "joint_zero": _number(file, where, "joint_zero", raw.get("joint_zero", 90.0)),
+    return {"joint": joint, "joint_zero": _number(file, where, "joint_zero", merged.get("joint_zero", 90.0)),
             "joint_scale": scale}  # fmt: skip
 
 
@@ -298,7 +299,7 @@ def parse_robot(data: dict[str, Any], file: str = "<robot>") -> Robot:
             speed=_number(file, where, "speed", merged.get("speed", 120.0)),
             rest=_number(file, where, "rest", merged.get("rest", 90.0)),
             pulse_range_us=_pair(file, where, "pulse_range_us", merged.get("pulse_range_us", [500.0, 2500.0])),
-            **_joint_keys(file, where, raw),
+            **_joint_keys(file, where, raw, merged),
         )
         if spec.input_range[0] == spec.input_range[1]:
             raise RobotFileError(f"{file}: {where}: 'input_range' must not be empty")
