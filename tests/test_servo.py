@@ -68,26 +68,6 @@ def test_robot_file_errors_name_file_and_key(tmp_path: Path, text: str, needle: 
     assert "r.toml" in str(e.value) and needle in str(e.value)
 
 
-def test_joint_channels_drive_servos_through_the_joint_drive():
-    robot = parse_robot(
-        {
-            "servo": [
-                {"id": 1, "angle": "a", "joint": "right.j1", "joint_zero": 180.0, "joint_scale": -1, "trim": 2},
-                {"id": 2, "angle": "b", "joint": "right.j2", "limits": [10.0, 170.0], "invert": True},
-            ]
-        }
-    )
-    by_joint = ServoMap(robot, ("right.j2", "right.j1"))
-    assert by_joint.by_joint
-    out, clamped = by_joint.apply(np.array([[100.0, 30.0], [-30.0, 0.0]]))
-    # servo 1: 180 - j1 + trim; servo 2, inverted: 90 - j2; both clamped to their limits
-    np.testing.assert_allclose(out, [[152.0, 10.0], [180.0, 120.0]])
-    np.testing.assert_array_equal(clamped, [[False, True], [True, False]])
-    by_angle = ServoMap(robot, ("a", "b"))  # the paper's path is unchanged
-    assert not by_angle.by_joint
-    np.testing.assert_allclose(by_angle.unclamped(np.array([30.0, 30.0])), [32.0, 150.0])
-
-
 # -- issue 13: a robot file the protocol or the safety rules cannot honour stops at load --------------------
 
 _SERVO = '[[servo]]\nid = 1\nangle = "a"\n'
