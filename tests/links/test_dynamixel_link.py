@@ -103,3 +103,42 @@ def test_demo_command_on_a_dynamixel_robot(tmp_path: Path, capsys: pytest.Captur
     out = capsys.readouterr().out
     assert rc == 0 and "emulated Dynamixel bus (MX-28)" in out
     assert "'OK': 8" in out  # every servo answered the final state read
+
+
+def test_the_demo_recording_drives_poppy_inside_its_urdf_limits() -> None:
+    """Issue 16's goal: the bundled recording through Poppy Humanoid's robot file onto an emulated MX-28 bus:
+    zero malformed packets, and every goal sent, read back as a joint angle, inside the URDF's own limits
+    (read by the URDF library, not by our chain model)."""
+    urchin = pytest.importorskip("urchin", reason="the urdf extra is not installed")
+    from telearm.cli.options import PipelineSpec, build_pipeline
+    from telearm.kinematics import load_robot_model
+
+    poppy = Path(__file__).resolve().parents[2] / "robots" / "poppy_humanoid"
+    urdf = urchin.URDF.load(str(poppy / "Poppy_Humanoid.URDF"), lazy_load_meshes=True)
+    urdf_limits = {j.name: (j.limit.lower, j.limit.upper) for j in urdf.joints if j.limit is not None}
+    pipe = build_pipeline(PipelineSpec(robot=str(poppy / "poppy.toml")))
+    robot = pipe.robot
+    model = load_robot_model(robot)
+    ids = tuple(s.id for s in robot.servos)
+    seq = read_skeletons(DEMO_RECORDING)
+    with emulated_dynamixel_bus("MX-28", ids) as (port, bus):
+        with DynamixelLink(port, 1_000_000, pipe.protocol, ids=ids) as link:  # type: ignore[arg-type]
+            summary = run_live(pipe, replay(seq, 0), link)
+        time.sleep(0.1)
+    assert summary.frames == len(seq) and bus.malformed == []
+    assert len(bus.goals) >= len(seq)
+    rest = np.array([s.rest for s in robot.servos])
+    dial = pipe.protocol.angle  # type: ignore[attr-defined]
+    checked = 0
+    for _, servo_id, units in bus.goals:
+        k = ids.index(servo_id)
+        degrees = rest.copy()
+        degrees[k] = dial(units)
+        joints = model.servo_to_joints(degrees)
+        side, name = robot.servos[k].joint.split(".")  # type: ignore[union-attr]
+        arm = model.arms[side]
+        q = joints[side][arm.joint_names.index(f"{side}.{name}")]
+        lo, hi = urdf_limits[arm.native_names[arm.joint_names.index(f"{side}.{name}")]]
+        assert lo - 1e-3 <= q <= hi + 1e-3, (servo_id, q, lo, hi)
+        checked += 1
+    assert checked == len(bus.goals)

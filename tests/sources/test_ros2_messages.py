@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 pytest.importorskip("rosbags", reason="the ros2 extra is not installed")
@@ -18,6 +19,11 @@ from telearm.cli import DEMO_RECORDING  # noqa: E402
 from telearm.formats import read_skeletons  # noqa: E402
 from telearm.sources.mcap_io import JOINT_STATES, SessionWriter, read_session  # noqa: E402
 from telearm.sources.ros2_messages import encode_joint_state  # noqa: E402
+
+
+def _stamp(state: object) -> float:
+    return state.header.stamp.sec + state.header.stamp.nanosec * 1e-9  # type: ignore[attr-defined]
+
 
 NAMES = ["r_shoulder_y", "r_shoulder_x", "r_arm_z", "r_elbow_y"]
 
@@ -53,3 +59,37 @@ def test_names_and_positions_must_pair() -> None:
     with pytest.raises(ValueError, match="4 joint names for 3 positions"):
         encode_joint_state(0.0, NAMES, [0.0, 0.0, 0.0])
     assert math.isfinite(len(encode_joint_state(0.0, NAMES, [0.0] * 4)))
+
+
+def test_a_recorded_session_carries_the_robots_joints(tmp_path: Path) -> None:
+    """``telearm record`` on a robot with arm chains writes /joint_states: the joints of the servo angles
+    actually sent, under the URDF's joint names for Poppy."""
+    pytest.importorskip("urchin", reason="the urdf extra is not installed")
+    from telearm.cli import main
+    from telearm.kinematics import load_robot_model
+    from telearm.servo import load_robot
+
+    poppy = Path(__file__).resolve().parents[2] / "robots" / "poppy_humanoid" / "poppy.toml"
+    out = tmp_path / "poppy.mcap"
+    rc = main(["record", "--source", f"file:{DEMO_RECORDING}", "--speed", "0", "--robot", str(poppy),
+               "--out", str(out), "--quiet"])  # fmt: skip
+    assert rc == 0
+    with open(out, "rb") as fh:
+        reader = make_reader(fh, decoder_factories=[mcap_ros2_decoder.DecoderFactory()])
+        states = [d for _s, _c, _m, d in reader.iter_decoded_messages(topics=[JOINT_STATES])]
+    session = read_session(out)
+    assert len(states) >= len(session.skeletons) - 5  # every frame that sent something
+    assert set(states[-1].name) == {
+        "r_shoulder_y", "r_shoulder_x", "r_arm_z", "r_elbow_y", "l_shoulder_y", "l_shoulder_x", "l_arm_z",
+        "l_elbow_y",
+    }  # fmt: skip
+    # The joints are those of the commands sent, through the robot's own servo -> joint drive.
+    robot = load_robot(poppy)
+    model = load_robot_model(robot)
+    last_sent = [f for f in session.commands if len(f.commands) == len(robot.servos)][-2]
+    by_id = {c.servo_id: c.angle for c in last_sent.commands}
+    names, radians = model.joint_state(np.array([by_id[s.id] for s in robot.servos]))
+    match = [s for s in states if abs(_stamp(s) - last_sent.timestamp) < 1e-6]
+    assert match and dict(zip(match[0].name, match[0].position, strict=True)) == pytest.approx(
+        dict(zip(names, radians, strict=True)), abs=1e-9
+    )

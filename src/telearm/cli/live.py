@@ -7,7 +7,7 @@ import contextlib
 import json
 import signal
 import time
-from collections.abc import Iterable, Iterator
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -26,10 +26,11 @@ from telearm.cli.options import (
 )
 from telearm.errors import ParameterError
 from telearm.links.base import Link
+from telearm.links.open import emulated_controller_for
 from telearm.links.serial_link import SerialLink
 from telearm.pipeline import FrameResult, LiveSummary, run_live
-from telearm.protocols import MODEL_PROTOCOLS, Reply, make_protocol
-from telearm.servo import Robot, load_robot
+from telearm.protocols import Reply
+from telearm.servo import load_robot
 from telearm.shutdown import Terminated, graceful_signals
 from telearm.skeleton import Skeleton
 from telearm.sources import load_recording
@@ -87,33 +88,6 @@ class LiveResult:
 
 def _percentile_us(cost: list[float], q: float) -> float:
     return float(np.percentile(np.array(cost) * 1e6, q)) if cost else float("nan")
-
-
-@contextlib.contextmanager
-def _controller(kind: str, robot: Robot) -> Iterator[tuple[str, str]]:
-    """(port path, controller name) for the demo's emulated controller: the firmware in simavr or the Python
-    emulator for line protocols, an emulated Dynamixel bus for a Dynamixel robot."""
-    if robot.protocol in MODEL_PROTOCOLS:
-        from telearm.links.dynamixel_bus import emulated_dynamixel_bus
-
-        model = make_protocol(robot.protocol, robot.model).model  # type: ignore[attr-defined]
-        with emulated_dynamixel_bus(model.name, tuple(s.id for s in robot.servos)) as (port, _bus):
-            yield port, f"emulated Dynamixel bus ({model.name})"
-        return
-    if kind in ("avr", "auto"):
-        from telearm.links.avr import avr_available, avr_controller
-
-        ok, why = avr_available()
-        if ok:
-            with avr_controller() as port:
-                yield port, "AVR firmware in simavr"
-            return
-        if kind == "avr":
-            raise ParameterError(f"--controller avr is not available: {why}")
-    from telearm.links.emulator import emulated_controller
-
-    with emulated_controller() as (port, _ctl):
-        yield port, "Python emulated controller"
 
 
 def _settle(link: Link, timeout_s: float) -> Reply | None:
@@ -291,7 +265,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     seq = load_recording(str(args.input), args.format)
     label = spec_from_args(args).label
     robot = load_robot(robot_path(args.robot))
-    with _controller(args.controller, robot) as (port, name):
+    with emulated_controller_for(robot, args.controller) as (port, name):
         name_in = Path(seq.source).name
         print(f"telearm demo: {name_in} ({len(seq)} frames), {label}, -> {name} on {port}")
         summary = live(args, port, replay(seq, args.speed), len(seq), seq.source, args.quiet)

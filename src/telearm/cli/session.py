@@ -26,8 +26,10 @@ from telearm.cli.options import (
     positive_baud,
     spec_from_args,
 )
-from telearm.errors import ParameterError
+from telearm.errors import ExtraMissingError, ParameterError
+from telearm.kinematics import RobotModel, load_robot_model
 from telearm.links.base import Link
+from telearm.links.open import emulated_controller_for
 from telearm.links.serial_link import SerialLink
 from telearm.pipeline import FrameResult, LiveSummary, Pipeline, run_live
 from telearm.shutdown import graceful_signals
@@ -72,11 +74,31 @@ def _until(frames: Iterable[Skeleton], flag: list[bool], writer: SessionWriter |
         yield sk
 
 
-def record_frame(writer: SessionWriter, r: FrameResult) -> None:
-    """The three pipeline channels of one frame (the skeleton is written as it arrives)."""
+def record_frame(writer: SessionWriter, r: FrameResult, model: RobotModel | None = None) -> None:
+    """The pipeline channels of one frame (the skeleton is written as it arrives), and the robot's joints
+    as a ROS 2 JointState when there is a robot model."""
     writer.write_angles(r.timestamp, r.raw.values, r.raw.confidence, r.raw.channels)
     writer.write_angles(r.timestamp, r.filtered, r.raw.confidence, r.raw.channels, filtered=True)
     writer.write_commands(r.timestamp, r.commands, r.states, r.data)
+    if model is not None:
+        names, radians = model.joint_state(r.servo)
+        if names:
+            writer.write_joint_state(r.timestamp, names, radians)
+
+
+def _joint_state_model(pipe: Pipeline) -> RobotModel | None:
+    """The robot model whose joints go on ``/joint_states``: None (with a one-line note) when the robot file
+    has no arm chains or the ROS 2 extra is missing."""
+    if not pipe.robot.extra.get("arm"):
+        return None
+    try:
+        from telearm.sources.ros2_messages import joint_state_schema
+
+        joint_state_schema()
+    except ExtraMissingError as e:
+        print(f"telearm: no /joint_states in the session: {e}")
+        return None
+    return load_robot_model(pipe.robot)
 
 
 @contextlib.contextmanager
@@ -85,10 +107,8 @@ def _link(args: argparse.Namespace, pipe: Pipeline) -> Iterator[tuple[Link, str]
         with open_live_link(args.port, args, pipe) as link:
             yield link, args.port
         return
-    from telearm.links.emulator import emulated_controller
-
-    with emulated_controller() as (path, _ctl), open_live_link(path, args, pipe) as link:
-        yield link, "emulated controller"
+    with emulated_controller_for(pipe.robot, "emulator") as (path, name), open_live_link(path, args, pipe) as link:
+        yield link, name
 
 
 def _session(
@@ -113,9 +133,11 @@ def _session(
         status.link = link
         flag = stack.enter_context(_graceful_interrupt(source))
 
+        model = _joint_state_model(pipe) if writer is not None else None
+
         def on_frame(r: FrameResult, s: LiveSummary) -> None:
             if writer is not None:
-                record_frame(writer, r)
+                record_frame(writer, r, model)
             status(r, s)
 
         print(f"telearm: {args.source_name} -> {name}" + (f", recording {out}" if out else ""))

@@ -8,6 +8,7 @@ respects the chain's limits never asks a servo for more than it is allowed to do
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -55,6 +56,20 @@ class RobotModel:
             j = self.arms[side].joint_names.index(s.joint)
             out[side][..., j] = np.radians((servo_deg[..., k] - s.joint_zero - s.trim) / s.joint_gain)
         return out
+
+    def joint_state(self, servo_deg: FloatArray) -> tuple[list[str], list[float]]:
+        """(joint names, radians) of the joints whose servo was sent a finite angle, for a ROS 2 JointState:
+        the URDF's own joint names where the arm came from a URDF, else ``right_shoulder_pitch`` style."""
+        joints = self.servo_to_joints(servo_deg)
+        names: list[str] = []
+        values: list[float] = []
+        for side, arm in self.arms.items():
+            for j, channel in enumerate(arm.joint_names):
+                v = float(joints[side][j])
+                if math.isfinite(v) and any(s.joint == channel for s in (self.robot.servos if self.robot else ())):
+                    names.append(arm.native_names[j] if arm.native_names else channel.replace(".", "_"))
+                    values.append(v)
+        return names, values
 
     def joints_to_servo(self, q: dict[str, FloatArray]) -> FloatArray:
         """Servo degrees (..., S) before limits from joint angles (radians) per arm: the joint drive."""

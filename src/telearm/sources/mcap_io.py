@@ -92,7 +92,12 @@ _SCHEMAS: dict[str, dict[str, Any]] = {
                 },
             },
             "states": {"type": "array", "items": {"type": "string"}},
-            "line": {"type": "string", "description": "the exact bytes written to the link (ASCII)"},
+            "line": {
+                "type": "string",
+                "description": "the exact bytes written to the link: ASCII text for line protocols, hexadecimal "
+                "digits for binary ones (see line_encoding)",
+            },
+            "line_encoding": {"type": "string", "enum": ["ascii", "hex"]},
         },
         "required": ["t", "commands", "states", "line"],
     },
@@ -110,6 +115,14 @@ def _nan(v: float | None) -> float:
 
 def _ns(t: float) -> int:
     return max(0, round(t * 1e9))
+
+
+def _line(data: bytes) -> dict[str, str]:
+    """The bytes on the wire as readable text where they are (our ASCII protocol, SSC-32), else as hex
+    (Maestro, Dynamixel), so a session keeps them exactly either way."""
+    if all(32 <= b < 127 or b in b"\r\n" for b in data):
+        return {"line": data.decode("ascii"), "line_encoding": "ascii"}
+    return {"line": data.hex(), "line_encoding": "hex"}
 
 
 def _dumps(msg: dict[str, Any]) -> bytes:
@@ -189,7 +202,7 @@ class SessionWriter:
                 for c in commands
             ],
             "states": list(states),
-            "line": line.decode("ascii", errors="replace"),
+            **_line(line),
         }
         self._add(COMMANDS, t, msg)
 
@@ -311,7 +324,7 @@ def read_session(path: str | Path) -> Session:
             tuple(ServoCommand(int(c["id"]), float(c["angle"]), float(c["pulse_us"]), float(c["speed"]))
                   for c in m["commands"]),
             tuple(m["states"]),
-            m["line"].encode("ascii"),
+            bytes.fromhex(m["line"]) if m.get("line_encoding") == "hex" else m["line"].encode("ascii"),
         )
         for m in by_topic[COMMANDS]
     ]  # fmt: skip
