@@ -21,7 +21,8 @@ FUZZ_RUNS ?= 500000
 FUZZ_TIME ?= 60
 
 # avr-g++ from Debian bookworm is GCC 5.4: C++14 (gnu++14) is the newest standard it knows.
-AVRFLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) -Os -std=gnu++14 -Wall -Wextra -Werror \
+AVROPT   ?= -O2
+AVRFLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) $(AVROPT) -std=gnu++14 -Wall -Wextra -Werror \
             -fno-exceptions -fno-rtti -fno-threadsafe-statics -ffunction-sections -fdata-sections \
             -fshort-enums
 AVRLDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections
@@ -53,6 +54,8 @@ $(eval $(call fw_variant,telearm-fw,))
 $(eval $(call fw_variant,telearm-fw-detach,-DTELEARM_TIMEOUT_DETACH=1))
 # A test build whose main loop hangs on a BEL byte: the simavr tests check the hardware watchdog with it.
 $(eval $(call fw_variant,telearm-fw-hang,-DTELEARM_TEST_HANG=1))
+# The same firmware at 1 Mbaud (config.h TELEARM_BAUD): the simavr stream test and bench/firmware.py.
+$(eval $(call fw_variant,telearm-fw-1m,-DTELEARM_BAUD=1000000UL))
 
 $(BUILD)/telearm-fw.hex: $(BUILD)/telearm-fw.elf
 	$(AVROBJCOPY) -O ihex -R .eeprom $< $@
@@ -82,11 +85,12 @@ else
 endif
 
 # ---- fuzzing -----------------------------------------------------------------------------------
-$(BUILD)/fuzz_parser: fuzz/fuzz_parser.cpp $(SRC)/*.cpp $(FW_HDRS) Makefile
+$(BUILD)/fuzz_parser: fuzz/fuzz_parser.cpp fuzz/reference/protocol_v0.cpp fuzz/reference/protocol_v0.h \
+                      $(SRC)/*.cpp $(FW_HDRS) Makefile
 	@mkdir -p $(BUILD)
 	$(CLANGXX) -std=c++14 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
-	  -I$(SRC) fuzz/fuzz_parser.cpp $(SRC)/protocol.cpp $(SRC)/limits.cpp $(SRC)/ramp.cpp \
-	  $(SRC)/controller.cpp -o $@
+	  -I$(SRC) fuzz/fuzz_parser.cpp fuzz/reference/protocol_v0.cpp $(SRC)/protocol.cpp $(SRC)/limits.cpp \
+	  $(SRC)/ramp.cpp $(SRC)/controller.cpp -o $@
 
 # bounded run: new inputs go to build/fuzz-corpus, the checked-in seeds in fuzz/corpus stay as they are
 fuzz-check:
@@ -114,7 +118,8 @@ endif
 # ---- simavr tests ------------------------------------------------------------------------------
 sim-test:
 ifeq ($(HAVE_AVR)$(HAVE_SIMAVR),yesyes)
-	$(MAKE) $(BUILD)/telearm-fw.elf $(BUILD)/telearm-fw-detach.elf $(BUILD)/telearm-fw-hang.elf $(BUILD)/telearm-sim
+	$(MAKE) $(BUILD)/telearm-fw.elf $(BUILD)/telearm-fw-detach.elf $(BUILD)/telearm-fw-hang.elf \
+	  $(BUILD)/telearm-fw-1m.elf $(BUILD)/telearm-sim
 	cd $(ROOT) && $(PYTHON) -m pytest -q tests/firmware
 else
 	@echo "skipped: simavr tests: $(if $(HAVE_AVR),,avr-g++ )$(if $(HAVE_SIMAVR),,simavr/libsimavr-dev )missing"

@@ -2,12 +2,15 @@
 // Besides memory and UB errors (ASan/UBSan), it checks invariants that must hold for any input:
 // every output line is a well-formed reply or event, no more replies than LFs, targets and pulses
 // stay inside the hard limits, and after any input an LF makes a fresh start ("<V>" then answers).
+// It is also differential: the parser must agree at every LF with the parser as it was before its
+// per-byte rewrite (fuzz/reference/protocol_v0.*): the same result, error, frame count and frames.
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>
 #include <string>
 
 #include "controller.h"
+#include "reference/protocol_v0.h"
 
 namespace {
 
@@ -44,8 +47,27 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   uint32_t now = 0;
   size_t lfs = 0;
   size_t events = 0;
+  uint8_t ids[telearm::config::kChannels];
+  for (uint8_t ch = 0; ch < telearm::config::kChannels; ++ch) ids[ch] = telearm::config::kChannelTable[ch].id;
+  telearm::Parser now_parser(ids, telearm::config::kChannels);
+  telearm_reference::Parser ref_parser(ids, telearm::config::kChannels);
   for (size_t i = 0; i < size; ++i) {
     if (data[i] == '\n') ++lfs;
+    const auto a = now_parser.feed(data[i]);
+    const auto b = ref_parser.feed(data[i]);
+    if (static_cast<int>(a) != static_cast<int>(b)) fail("parser differs from the reference", std::to_string(i));
+    if (data[i] == '\n') {
+      if (static_cast<int>(now_parser.error()) != static_cast<int>(ref_parser.error()) ||
+          now_parser.count() != ref_parser.count())
+        fail("parser result differs from the reference", std::to_string(i));
+      for (uint8_t k = 0; k < now_parser.count(); ++k) {
+        const auto& x = now_parser.frames()[k];
+        const auto& y = ref_parser.frames()[k];
+        if (static_cast<int>(x.kind) != static_cast<int>(y.kind) || x.channel != y.channel || x.value != y.value ||
+            x.speed != y.speed)
+          fail("parser frame differs from the reference", std::to_string(i));
+      }
+    }
     if (ctl.feed(data[i], now)) ctl.recompute();
     if (i % 7 == 6) {  // a servo frame every 7 bytes, 20 ms of clock
       ctl.advance();

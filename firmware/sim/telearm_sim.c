@@ -12,8 +12,12 @@
  *   <cycle> <monotonic_ns> H                        heartbeat, every 10 ms of simulated time
  * monotonic_ns is CLOCK_MONOTONIC, the clock Python's time.monotonic_ns() reads.
  *
- * Bytes from the host are fed to the UART at the wire rate (10 bits a byte at 115200 baud) and only
- * while simavr signals XON. The simulation is throttled to wall-clock time (it never runs ahead by
+ * Bytes from the host are fed to the UART at the wire rate (10 bits a byte at --baud, default 115200:
+ * give the firmware's baud) and only while simavr's UART input FIFO has room. simavr paces delivery
+ * itself (the next RXC comes one byte time after the firmware read UDR0, counted as 11 bits), so a
+ * continuous stream stays continuous at simavr's rate and a slow firmware shows as its own RX ring
+ * overflowing, never as lost bytes here. (simavr's XON is only raised when the firmware reads UCSR0A,
+ * which this firmware never does, so XON/XOFF would stall a long stream for good.) The simulation is throttled to wall-clock time (it never runs ahead by
  * more than 2 ms) so baud rates and millisecond timeouts mean what they say.
  * The pty is made here with openpty(); simavr's uart_pty part is not used (it spawns a thread and
  * a fixed /tmp symlink, which parallel test runs would share).
@@ -43,8 +47,20 @@ static FILE *g_log;
 static avr_t *g_avr;
 static int g_master = -1;
 static volatile sig_atomic_t g_stop;
-static int g_xon = 1;
 static unsigned long g_tx_dropped;
+
+/* USART0's model: its input FIFO tells whether the next byte fits */
+static avr_uart_t *find_uart0(avr_t *avr) {
+  for (avr_io_t *io = avr->io_port; io; io = io->next) {
+    if (io->kind && strcmp(io->kind, "uart") == 0 && ((avr_uart_t *)io)->name == '0') return (avr_uart_t *)io;
+  }
+  return NULL;
+}
+
+/* simavr's header declares the FIFO but defines its accessors only inside libsimavr: the same test */
+static int uart_input_full(const avr_uart_t *u) {
+  return u->input.read == ((u->input.write + 1) & (uart_fifo_fifo_size - 1));
+}
 
 static uint64_t mono_ns(void) {
   struct timespec ts;
@@ -70,20 +86,6 @@ static void uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
   uint8_t b = (uint8_t)value;
   fprintf(g_log, "%llu %llu T %02x\n", (unsigned long long)g_avr->cycle, (unsigned long long)mono_ns(), b);
   if (write(g_master, &b, 1) != 1) ++g_tx_dropped;
-}
-
-static void uart_xon(struct avr_irq_t *irq, uint32_t value, void *param) {
-  (void)irq;
-  (void)value;
-  (void)param;
-  g_xon = 1;
-}
-
-static void uart_xoff(struct avr_irq_t *irq, uint32_t value, void *param) {
-  (void)irq;
-  (void)value;
-  (void)param;
-  g_xon = 0;
 }
 
 static void usage(void) {
@@ -168,8 +170,11 @@ int main(int argc, char **argv) {
   avr_ioctl(g_avr, AVR_IOCTL_UART_SET_FLAGS('0'), &flags);
   avr_irq_t *uart_in = avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_INPUT);
   avr_irq_register_notify(avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUTPUT), uart_out, NULL);
-  avr_irq_register_notify(avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON), uart_xon, NULL);
-  avr_irq_register_notify(avr_io_getirq(g_avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF), uart_xoff, NULL);
+  avr_uart_t *uart0 = find_uart0(g_avr);
+  if (!uart0) {
+    fprintf(stderr, "telearm-sim: no USART0 in %s\n", mcu);
+    return 1;
+  }
 
   /* every pin of ports B, C, D */
   const char ports[] = {'B', 'C', 'D'};
@@ -200,7 +205,7 @@ int main(int argc, char **argv) {
     const uint64_t cyc = g_avr->cycle;
     /* hold host bytes until the firmware has enabled its receiver (UCSR0B.RXEN0, data address 0xC1):
        a real board would drop them, a test wants them delivered */
-    if (rx_pos < rx_len && g_xon && cyc >= next_rx && (g_avr->data[0xC1] & 0x10)) {
+    if (rx_pos < rx_len && cyc >= next_rx && (g_avr->data[0xC1] & 0x10) && !uart_input_full(uart0)) {
       uint8_t b = rx[rx_pos++];
       fprintf(g_log, "%llu %llu R %02x\n", (unsigned long long)cyc, (unsigned long long)mono_ns(), b);
       avr_raise_irq(uart_in, b);
@@ -208,7 +213,11 @@ int main(int argc, char **argv) {
     }
     if (cyc < next_poll) continue;
     next_poll = cyc + poll_cycles;
-    if (rx_pos == rx_len) rx_pos = rx_len = 0;
+    if (rx_pos > 0) { /* keep what is left at the front, so a long stream never waits for a refill */
+      memmove(rx, rx + rx_pos, rx_len - rx_pos);
+      rx_len -= rx_pos;
+      rx_pos = 0;
+    }
     if (rx_len < sizeof rx) {
       ssize_t n = read(g_master, rx + rx_len, sizeof rx - rx_len);
       if (n > 0) rx_len += (size_t)n;

@@ -10,7 +10,14 @@ namespace config {
 constexpr uint8_t kProtocolVersion = 1;
 
 constexpr uint32_t kCpuHz = 16000000UL;  // ATmega328P on an Uno / Nano
-constexpr uint32_t kBaud = 115200UL;     // docs/protocol.md "Link"
+// UART baud (docs/protocol.md "Link": 115200 by default). Build with -DTELEARM_BAUD=1000000 (or 500000,
+// 250000) for a faster link: with U2X those are exact at 16 MHz (UBRR0 = 1, 3, 7), 115200 is +2.1 %
+// (UBRR0 = 16). uart.cpp refuses a rate whose error is above 2.5 %.
+#ifdef TELEARM_BAUD
+constexpr uint32_t kBaud = TELEARM_BAUD;
+#else
+constexpr uint32_t kBaud = 115200UL;
+#endif
 
 // What the command watchdog does when it expires: keep the last pulses, or go limp.
 enum class TimeoutAction : uint8_t { Hold, Detach };
@@ -63,14 +70,21 @@ constexpr uint16_t kHardwareWatchdogMs = 250;  // one of 15, 30, 60, 120, 250, 5
 // The servo frame: docs/protocol.md "a 20 ms servo frame".
 constexpr uint16_t kFrameUs = 20000;
 
-// Compile-time sanity of the table: 8 pulses of at most 2500 us fit one 20 ms frame.
+// Compile-time sanity of the table: 8 pulses of at most 2500 us fit one 20 ms frame, and the map's
+// span |us_at_180 - us_at_0| is at most 2500 us (limits.h kMaxSpanTicks: the range over which the
+// multiply-and-shift pulse map is proven exact), both ends at most 5000 us.
+constexpr uint16_t span_us(const ChannelConfig& c) {
+  return static_cast<uint16_t>(c.us_at_180 > c.us_at_0 ? c.us_at_180 - c.us_at_0 : c.us_at_0 - c.us_at_180);
+}
 constexpr bool table_ok(uint8_t i = 0) {
   return i >= kChannels ||
          (kChannelTable[i].id <= 99 && kChannelTable[i].min_us >= 200 && kChannelTable[i].max_us <= 2500 &&
           kChannelTable[i].min_us <= kChannelTable[i].max_us && kChannelTable[i].rest_tenths <= 1800 &&
-          kChannelTable[i].bit <= 7 && table_ok(static_cast<uint8_t>(i + 1)));
+          kChannelTable[i].bit <= 7 && kChannelTable[i].us_at_0 <= 5000 && kChannelTable[i].us_at_180 <= 5000 &&
+          span_us(kChannelTable[i]) <= 2500 && table_ok(static_cast<uint8_t>(i + 1)));
 }
-static_assert(table_ok(), "config.h: bad channel table (ids 0..99, 200 <= min_us <= max_us <= 2500)");
+static_assert(table_ok(), "config.h: bad channel table (ids 0..99, 200 <= min_us <= max_us <= 2500, "
+                          "us_at_0/us_at_180 <= 5000, |us_at_180 - us_at_0| <= 2500)");
 
 }  // namespace config
 }  // namespace telearm

@@ -30,8 +30,8 @@ Controller::Controller(WriteFn write, void* ctx)
   watchdog_.set(config::kDefaultWatchdogMs, 0);
 }
 
-bool Controller::feed(uint8_t byte, uint32_t now_ms) {
-  switch (parser_.feed(byte)) {
+bool Controller::line_end(Parser::Result r, uint32_t now_ms) {
+  switch (r) {
     case Parser::Result::Pending:
     case Parser::Result::Empty:
       return false;

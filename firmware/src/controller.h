@@ -20,7 +20,11 @@ class Controller {
 
   // One received byte at time now_ms. Returns true when the servo outputs (targets, speeds,
   // attach state) changed: the caller then calls recompute() and republishes the next frame.
-  bool feed(uint8_t byte, uint32_t now_ms);
+  // Inline: most bytes end here after the parser's one call.
+  bool feed(uint8_t byte, uint32_t now_ms) {
+    const Parser::Result r = parser_.feed(byte);
+    return r != Parser::Result::Pending && line_end(r, now_ms);
+  }
   // Command watchdog; true when it fired and changed the outputs (EVT TIMEOUT has been written).
   bool poll(uint32_t now_ms);
 
@@ -31,6 +35,7 @@ class Controller {
 
   static constexpr uint8_t channels() { return config::kChannels; }
   bool attached(uint8_t ch) const { return (attached_ >> ch) & 1u; }
+  uint8_t attached_mask() const { return attached_; }  // bit ch: channel ch is attached
   // Pulse width of the next frame in 0.5 us ticks.
   uint16_t next_pulse_ticks(uint8_t ch) const { return limits_[ch].pulse_ticks(ramp_[ch].next); }
   const Ramp& ramp(uint8_t ch) const { return ramp_[ch]; }
@@ -40,6 +45,7 @@ class Controller {
   const Parser& parser() const { return parser_; }
 
  private:
+  bool line_end(Parser::Result r, uint32_t now_ms);
   void apply(uint32_t now_ms);
   void reply_pos();
   void reply_ver();

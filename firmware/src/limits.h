@@ -9,6 +9,19 @@ namespace telearm {
 
 constexpr uint32_t kMaxMdeg = 180000;
 constexpr uint8_t kTicksPerUs = 2;
+// Largest |ticks(180 deg) - ticks(0 deg)| a channel may have (config.h checks the table against it):
+// the multiply-and-shift map below is proven exact (tests/test_pulse_map.cpp) for every span up to it.
+constexpr uint16_t kMaxSpanTicks = 5000;
+
+// The pulse map's scale factor for a span of `span_ticks` (0..kMaxSpanTicks):
+// ceil(span_ticks * 2^35 / 180000), by shift-and-subtract in 32 bits (180000 = 2^5 * 5625).
+uint32_t pulse_scale(uint16_t span_ticks);
+// round(mdeg * span_ticks / 180000), halves up, for mdeg 0..180000, as (mdeg * scale + 2^34) >> 35
+// with scale = pulse_scale(span_ticks). Exact because scale/2^35 exceeds span/180000 by less than
+// 2^-35, so the product is off by less than 180000 / 2^35 < 1/180000, the smallest distance of the
+// true quotient's fraction below the next integer: the floor never changes. Two 16x16 multiplies
+// instead of a 32-bit division (libgcc's __divmodsi4).
+uint16_t scaled_offset(uint32_t mdeg, uint32_t scale);
 
 class ChannelLimits {
  public:
@@ -26,6 +39,7 @@ class ChannelLimits {
  private:
   int16_t t0_ = 1000;
   int16_t span_ = 4000;  // ticks(180 deg) - ticks(0 deg)
+  uint32_t scale_ = 763549742;  // pulse_scale(|span_|)
   uint16_t tmin_ = 1000;
   uint16_t tmax_ = 5000;
   uint32_t lo_ = 0;

@@ -20,10 +20,10 @@ Controller controller(&write_reply, nullptr);
 
 void publish() {
   uint16_t ticks[config::kChannels];
-  uint8_t mask = 0;
-  for (uint8_t ch = 0; ch < config::kChannels; ++ch) {
-    ticks[ch] = controller.next_pulse_ticks(ch);
-    if (controller.attached(ch)) mask = static_cast<uint8_t>(mask | (1u << ch));
+  const uint8_t mask = controller.attached_mask();
+  uint8_t bits = mask;
+  for (uint8_t ch = 0; ch < config::kChannels; ++ch, bits = static_cast<uint8_t>(bits >> 1)) {
+    ticks[ch] = (bits & 1u) ? controller.next_pulse_ticks(ch) : 0;  // detached: no pulse, no map
   }
   servo::publish(ticks, mask);
 }

@@ -18,9 +18,18 @@ const char* error_name(Error e) {
 namespace {
 constexpr uint16_t kMaxAngleTenths = 1800;  // angle 0.0 to 180.0
 constexpr uint16_t kMaxSpeed = 1000;        // speed 0 to 1000
-constexpr uint32_t kMaxMillis = 60000;      // millis 0 to 60000
-inline bool is_digit(uint8_t c) { return c >= '0' && c <= '9'; }
+constexpr uint16_t kMaxMillis = 60000;      // millis 0 to 60000
+// A millis field past this before its next digit is above kMaxMillis whatever the digit: it saturates
+// at 65535 (still RANGE at the field's end) instead of wrapping in 16 bits.
+constexpr uint16_t kMillisSaturate = 6500;
 inline bool is_wsp(uint8_t c) { return c == ' ' || c == '\t'; }
+// The hex digit's value, or 0xFF.
+inline uint8_t hex(uint8_t c) {
+  uint8_t d = static_cast<uint8_t>(c - '0');
+  if (d <= 9) return d;
+  d = static_cast<uint8_t>((c | 0x20) - 'a');  // either case
+  return d <= 5 ? static_cast<uint8_t>(d + 10) : 0xFF;
+}
 }  // namespace
 
 Parser::Parser(const uint8_t* ids, uint8_t n_ids) : ids_(ids), n_ids_(n_ids) {
@@ -35,16 +44,10 @@ void Parser::reset_line() {
   st_ = St::Between;
   length_ = 0;
   single_on_line_ = false;
-  in_body_ = false;
   cur_ = Frame{FrameKind::Move, 0, 0, 0};
 }
 
-void Parser::fail(Error e) {
-  error_ = e;
-  st_ = St::Discard;
-}
-
-bool Parser::id_to_channel(uint32_t id, uint8_t* channel) const {
+bool Parser::id_to_channel(uint8_t id, uint8_t* channel) const {
   for (uint8_t i = 0; i < n_ids_; ++i) {
     if (ids_[i] == id) {
       *channel = i;
@@ -54,17 +57,9 @@ bool Parser::id_to_channel(uint32_t id, uint8_t* channel) const {
   return false;
 }
 
-int8_t Parser::hex(uint8_t c) {
-  if (c >= '0' && c <= '9') return static_cast<int8_t>(c - '0');
-  if (c >= 'A' && c <= 'F') return static_cast<int8_t>(c - 'A' + 10);
-  if (c >= 'a' && c <= 'f') return static_cast<int8_t>(c - 'a' + 10);
-  return -1;
-}
-
-// The body ended with '*' (a checksum follows) or '>' (the frame ends).
 void Parser::end_body(uint8_t byte) {
   if (byte == '*') {
-    in_body_ = false;
+    body_xor_ = static_cast<uint8_t>(xor_ ^ '*');
     sum_ = 0;
     sum_digits_ = 0;
     st_ = St::Sum;
@@ -74,150 +69,146 @@ void Parser::end_body(uint8_t byte) {
 }
 
 void Parser::finish_frame() {
-  in_body_ = false;
   frames_[count_++] = cur_;
   st_ = St::Between;
 }
 
-Parser::Result Parser::feed(uint8_t c) {
-  if (c == '\n') {
-    // Every LF is a fresh start.
-    Result r;
-    if (st_ == St::Discard) {
-      r = Result::Failed;
-    } else if (st_ != St::Between && st_ != St::AfterCr) {
-      error_ = Error::Syntax;  // LF inside a frame
-      r = Result::Failed;
-    } else {
-      r = count_ == 0 ? Result::Empty : Result::Batch;
-    }
-    done_error_ = r == Result::Failed ? error_ : Error::None;
-    done_count_ = r == Result::Batch ? count_ : 0;
-    reset_line();
-    return r;
+Parser::Result Parser::end_line() {
+  // Every LF is a fresh start.
+  Result r;
+  if (st_ == St::Discard) {
+    r = Result::Failed;
+  } else if (st_ != St::Between && st_ != St::AfterCr) {
+    error_ = Error::Syntax;  // LF inside a frame
+    r = Result::Failed;
+  } else {
+    r = count_ == 0 ? Result::Empty : Result::Batch;
   }
-  if (st_ == St::Discard) return Result::Pending;
-  if (++length_ > kMaxLineBytes) {
+  done_error_ = r == Result::Failed ? error_ : Error::None;
+  done_count_ = r == Result::Batch ? count_ : 0;
+  reset_line();
+  return r;
+}
+
+// Runs once per received byte: the common bytes (digits, ',') take the shortest paths, numbers are
+// 16-bit, and the checksum XOR is one unconditional store (the body's value is taken at '*').
+Parser::Result Parser::feed(uint8_t c) {
+  if (c == '\n') return end_line();
+  const St st = st_;
+  if (st == St::Discard) return Result::Pending;
+  if (length_ == kMaxLineBytes) {
     fail(Error::Length);
     return Result::Pending;
   }
-  if (in_body_ && c != '*' && c != '>') xor_ = static_cast<uint8_t>(xor_ ^ c);
+  ++length_;
+  xor_ = static_cast<uint8_t>(xor_ ^ c);
+  const uint8_t d = static_cast<uint8_t>(c - '0');
 
-  switch (st_) {
-    case St::Between:
-      if (is_wsp(c)) return Result::Pending;
-      if (c == '\r') {
-        st_ = St::AfterCr;
+  switch (st) {
+    case St::Id:
+      if (d <= 9) {
+        if (++digits_ > 2) break;
+        num_ = static_cast<uint16_t>(num_ * 10u + d);
         return Result::Pending;
       }
-      if (c != '<' || single_on_line_) {
-        fail(Error::Syntax);
+      if (c != ',') break;
+      if (!id_to_channel(static_cast<uint8_t>(num_), &cur_.channel)) {
+        fail(Error::Id);
         return Result::Pending;
       }
-      if (count_ >= kMaxFrames) {
-        fail(Error::Full);
-        return Result::Pending;
-      }
-      st_ = St::Head;
-      xor_ = 0;
-      in_body_ = true;
-      cur_ = Frame{FrameKind::Move, 0, 0, 0};
       num_ = 0;
       digits_ = 0;
-      return Result::Pending;
-    case St::AfterCr:
-      fail(Error::Syntax);  // a CR is allowed only right before the LF
-      return Result::Pending;
-    case St::Head:
-      if (is_digit(c)) {
-        cur_.kind = FrameKind::Move;
-        num_ = static_cast<uint32_t>(c - '0');
-        digits_ = 1;
-        st_ = St::Id;
-      } else if (c == '?' || c == 'V') {
-        if (count_ != 0) {
-          fail(Error::Syntax);  // status/version must be the only frame on the line
-          return Result::Pending;
-        }
-        cur_.kind = c == '?' ? FrameKind::Status : FrameKind::Version;
-        cur_.channel = 0;
-        cur_.value = 0;
-        cur_.speed = 0;
-        single_on_line_ = true;
-        st_ = St::Single;
-      } else if (c == 'X') {
-        cur_.kind = FrameKind::DetachAll;
-        cur_.channel = 0;
-        cur_.value = 0;
-        cur_.speed = 0;
-        st_ = St::DetachHead;
-      } else if (c == 'W') {
-        cur_.kind = FrameKind::Watchdog;
-        cur_.channel = 0;
-        cur_.speed = 0;
-        st_ = St::WatchHead;
-      } else {
-        fail(Error::Syntax);
-      }
-      return Result::Pending;
-    case St::Id:
-      if (is_digit(c)) {
-        if (++digits_ > 2) return fail(Error::Syntax), Result::Pending;
-        num_ = num_ * 10 + static_cast<uint32_t>(c - '0');
-      } else if (c == ',') {
-        if (!id_to_channel(num_, &cur_.channel)) return fail(Error::Id), Result::Pending;
-        num_ = 0;
-        digits_ = 0;
-        st_ = St::AngleInt;
-      } else {
-        fail(Error::Syntax);
-      }
+      st_ = St::AngleInt;
       return Result::Pending;
     case St::AngleInt:
-      if (is_digit(c)) {
-        if (++digits_ > 3) return fail(Error::Syntax), Result::Pending;
-        num_ = num_ * 10 + static_cast<uint32_t>(c - '0');
-      } else if (c == '.' && digits_ > 0) {
-        st_ = St::AngleFrac;
-      } else if (c == ',' && digits_ > 0) {
-        num_ *= 10;
-        goto angle_done;
-      } else {
-        fail(Error::Syntax);
+      if (d <= 9) {
+        if (++digits_ > 3) break;
+        num_ = static_cast<uint16_t>(num_ * 10u + d);
+        return Result::Pending;
       }
-      return Result::Pending;
+      if (digits_ == 0) break;
+      if (c == '.') {
+        st_ = St::AngleFrac;
+        return Result::Pending;
+      }
+      if (c != ',') break;
+      num_ = static_cast<uint16_t>(num_ * 10u);
+      goto angle_done;
     case St::AngleFrac:
-      if (!is_digit(c)) return fail(Error::Syntax), Result::Pending;
-      num_ = num_ * 10 + static_cast<uint32_t>(c - '0');
+      if (d > 9) break;
+      num_ = static_cast<uint16_t>(num_ * 10u + d);
       st_ = St::AngleEnd;
       return Result::Pending;
     case St::AngleEnd:
-      if (c != ',') return fail(Error::Syntax), Result::Pending;
+      if (c != ',') break;
     angle_done:
-      if (num_ > kMaxAngleTenths) return fail(Error::Range), Result::Pending;
-      cur_.value = static_cast<uint16_t>(num_);
+      if (num_ > kMaxAngleTenths) {
+        fail(Error::Range);
+        return Result::Pending;
+      }
+      cur_.value = num_;
       num_ = 0;
       digits_ = 0;
       st_ = St::Speed;
       return Result::Pending;
     case St::Speed:
-      if (is_digit(c)) {
-        if (++digits_ > 4) return fail(Error::Syntax), Result::Pending;
-        num_ = num_ * 10 + static_cast<uint32_t>(c - '0');
-      } else if ((c == '*' || c == '>') && digits_ > 0) {
-        if (num_ > kMaxSpeed) return fail(Error::Range), Result::Pending;
-        cur_.speed = static_cast<uint16_t>(num_);
-        end_body(c);
+      if (d <= 9) {
+        if (++digits_ > 4) break;
+        num_ = static_cast<uint16_t>(num_ * 10u + d);
+        return Result::Pending;
+      }
+      if ((c != '*' && c != '>') || digits_ == 0) break;
+      if (num_ > kMaxSpeed) {
+        fail(Error::Range);
+        return Result::Pending;
+      }
+      cur_.speed = num_;
+      end_body(c);
+      return Result::Pending;
+    case St::Between:
+      if (c == '<') {
+        if (single_on_line_) break;
+        if (count_ >= kMaxFrames) {
+          fail(Error::Full);
+          return Result::Pending;
+        }
+        st_ = St::Head;
+        xor_ = 0;
+        cur_ = Frame{FrameKind::Move, 0, 0, 0};
+        num_ = 0;
+        digits_ = 0;
+        return Result::Pending;
+      }
+      if (is_wsp(c)) return Result::Pending;
+      if (c != '\r') break;
+      st_ = St::AfterCr;
+      return Result::Pending;
+    case St::AfterCr:
+      break;  // a CR is allowed only right before the LF
+    case St::Head:
+      if (d <= 9) {
+        cur_.kind = FrameKind::Move;
+        num_ = d;
+        digits_ = 1;
+        st_ = St::Id;
+      } else if (c == '?' || c == 'V') {
+        if (count_ != 0) break;  // status/version must be the only frame on the line
+        cur_.kind = c == '?' ? FrameKind::Status : FrameKind::Version;
+        single_on_line_ = true;
+        st_ = St::Single;
+      } else if (c == 'X') {
+        cur_.kind = FrameKind::DetachAll;
+        st_ = St::DetachHead;
+      } else if (c == 'W') {
+        cur_.kind = FrameKind::Watchdog;
+        st_ = St::WatchHead;
       } else {
-        fail(Error::Syntax);
+        break;
       }
       return Result::Pending;
     case St::Single:
-      if (c == '*' || c == '>') {
-        end_body(c);
-      } else {
-        fail(Error::Syntax);
-      }
+      if (c != '*' && c != '>') break;
+      end_body(c);
       return Result::Pending;
     case St::DetachHead:
       if (c == ',') {
@@ -225,57 +216,63 @@ Parser::Result Parser::feed(uint8_t c) {
         num_ = 0;
         digits_ = 0;
         st_ = St::DetachId;
-      } else if (c == '*' || c == '>') {
-        end_body(c);
-      } else {
-        fail(Error::Syntax);
+        return Result::Pending;
       }
+      if (c != '*' && c != '>') break;
+      end_body(c);
       return Result::Pending;
     case St::DetachId:
-      if (is_digit(c)) {
-        if (++digits_ > 2) return fail(Error::Syntax), Result::Pending;
-        num_ = num_ * 10 + static_cast<uint32_t>(c - '0');
-      } else if ((c == '*' || c == '>') && digits_ > 0) {
-        if (!id_to_channel(num_, &cur_.channel)) return fail(Error::Id), Result::Pending;
-        end_body(c);
-      } else {
-        fail(Error::Syntax);
+      if (d <= 9) {
+        if (++digits_ > 2) break;
+        num_ = static_cast<uint16_t>(num_ * 10u + d);
+        return Result::Pending;
       }
+      if ((c != '*' && c != '>') || digits_ == 0) break;
+      if (!id_to_channel(static_cast<uint8_t>(num_), &cur_.channel)) {
+        fail(Error::Id);
+        return Result::Pending;
+      }
+      end_body(c);
       return Result::Pending;
     case St::WatchHead:
-      if (c != ',') return fail(Error::Syntax), Result::Pending;
+      if (c != ',') break;
       num_ = 0;
       digits_ = 0;
       st_ = St::Millis;
       return Result::Pending;
     case St::Millis:
-      if (is_digit(c)) {
-        if (++digits_ > 5) return fail(Error::Syntax), Result::Pending;
-        num_ = num_ * 10 + static_cast<uint32_t>(c - '0');
-      } else if ((c == '*' || c == '>') && digits_ > 0) {
-        if (num_ > kMaxMillis) return fail(Error::Range), Result::Pending;
-        cur_.value = static_cast<uint16_t>(num_);
-        end_body(c);
-      } else {
-        fail(Error::Syntax);
+      if (d <= 9) {
+        if (++digits_ > 5) break;
+        num_ = num_ > kMillisSaturate ? 0xFFFFu : static_cast<uint16_t>(num_ * 10u + d);
+        return Result::Pending;
       }
+      if ((c != '*' && c != '>') || digits_ == 0) break;
+      if (num_ > kMaxMillis) {
+        fail(Error::Range);
+        return Result::Pending;
+      }
+      cur_.value = num_;
+      end_body(c);
       return Result::Pending;
     case St::Sum:
       if (sum_digits_ < 2) {
-        int8_t h = hex(c);
-        if (h < 0) return fail(Error::Syntax), Result::Pending;
-        sum_ = static_cast<uint8_t>((sum_ << 4) | static_cast<uint8_t>(h));
+        const uint8_t h = hex(c);
+        if (h == 0xFF) break;
+        sum_ = static_cast<uint8_t>((sum_ << 4) | h);
         ++sum_digits_;
-      } else if (c == '>') {
-        if (sum_ != xor_) return fail(Error::Checksum), Result::Pending;
-        finish_frame();
-      } else {
-        fail(Error::Syntax);
+        return Result::Pending;
       }
+      if (c != '>') break;
+      if (sum_ != body_xor_) {
+        fail(Error::Checksum);
+        return Result::Pending;
+      }
+      finish_frame();
       return Result::Pending;
     case St::Discard:
-      break;
+      return Result::Pending;
   }
+  fail(Error::Syntax);  // every `break` above: a byte the grammar does not allow here
   return Result::Pending;
 }
 

@@ -21,7 +21,7 @@ struct Frame {
 class Parser {
  public:
   static constexpr uint8_t kMaxFrames = 16;     // "A line holds at most 16 frames."
-  static constexpr uint16_t kMaxLineBytes = 255;  // "A line longer than 255 bytes (before its LF)"
+  static constexpr uint8_t kMaxLineBytes = 255;   // "A line longer than 255 bytes (before its LF)"
 
   enum class Result : uint8_t { Pending, Empty, Batch, Failed };
 
@@ -57,12 +57,15 @@ class Parser {
   };
 
   void reset_line();
-  void fail(Error e);
-  bool id_to_channel(uint32_t id, uint8_t* channel) const;
-  // Ends the body at '*' or '>' (number field checks done by the caller). Returns false on error.
+  Result end_line();
+  void fail(Error e) {
+    error_ = e;
+    st_ = St::Discard;
+  }
+  bool id_to_channel(uint8_t id, uint8_t* channel) const;
+  // The body ended with '*' (a checksum follows) or '>' (the frame ends).
   void end_body(uint8_t byte);
   void finish_frame();
-  static int8_t hex(uint8_t c);
 
   const uint8_t* ids_;
   uint8_t n_ids_;
@@ -73,15 +76,15 @@ class Parser {
   uint8_t done_count_;
   Error done_error_;
   St st_;
-  uint16_t length_;
+  uint8_t length_;  // bytes of the current line before its LF (at most kMaxLineBytes)
   bool single_on_line_;  // a status/version frame is staged
 
   // the frame being parsed
   Frame cur_;
-  uint32_t num_;     // digits of the current number field
+  uint16_t num_;     // digits of the current number field (millis saturate at 65535)
   uint8_t digits_;   // how many digits it has
-  uint8_t xor_;      // XOR of the body bytes so far
-  bool in_body_;     // bytes still go into xor_
+  uint8_t xor_;      // XOR of every byte since the frame's '<' (body, then '*' and checksum digits)
+  uint8_t body_xor_; // XOR of the body, taken at '*'
   uint8_t sum_;      // checksum as received
   uint8_t sum_digits_;
 };

@@ -4,7 +4,8 @@ namespace telearm {
 
 uint32_t Ramp::step(uint32_t from) const {
   if (speed == 0) return target;
-  uint32_t d = static_cast<uint32_t>(speed) * kMdegPerFramePerDegPerS;
+  // speed <= 1000 (the protocol's maximum), so a frame's step (<= 20000 mdeg) is a 16-bit product
+  const uint16_t d = static_cast<uint16_t>(speed * static_cast<uint16_t>(kMdegPerFramePerDegPerS));
   if (from < target) return target - from > d ? from + d : target;
   return from - target > d ? from - d : target;
 }

@@ -55,12 +55,15 @@ void set_none(Event& e, bool slot_b) {
   }
 }
 
+// Each channel's port register and bit mask, looked up once in init(): publish() runs at every line.
+volatile uint8_t* ch_port[config::kChannels];
+uint8_t ch_mask[config::kChannels];
+
 void set_edge(Event& e, bool slot_b, uint8_t ch, bool rise) {
-  const config::ChannelConfig& c = config::kChannelTable[ch];
-  volatile uint8_t* p = port_reg(c.port);
-  uint8_t m = static_cast<uint8_t>(1u << c.bit);
-  uint8_t a = rise ? 0xFF : static_cast<uint8_t>(~m);
-  uint8_t o = rise ? m : 0;
+  volatile uint8_t* p = ch_port[ch];
+  const uint8_t m = ch_mask[ch];
+  const uint8_t a = rise ? 0xFF : static_cast<uint8_t>(~m);
+  const uint8_t o = rise ? m : 0;
   if (slot_b) {
     e.pb = p;
     e.b_and = a;
@@ -78,6 +81,8 @@ void init() {
   for (uint8_t i = 0; i < config::kChannels; ++i) {
     const config::ChannelConfig& c = config::kChannelTable[i];
     uint8_t m = static_cast<uint8_t>(1u << c.bit);
+    ch_port[i] = port_reg(c.port);
+    ch_mask[i] = m;
     *port_reg(c.port) &= static_cast<uint8_t>(~m);
     *ddr_reg(c.port) |= m;
   }
@@ -123,8 +128,9 @@ void publish(const uint16_t* ticks, uint8_t attached_mask) {
   back->ev[0].at = 0;
   set_none(back->ev[0], false);
   set_none(back->ev[0], true);
-  for (uint8_t ch = 0; ch < config::kChannels; ++ch) {
-    if (!((attached_mask >> ch) & 1u)) continue;
+  uint8_t bits = attached_mask;
+  for (uint8_t ch = 0; ch < config::kChannels; ++ch, bits = static_cast<uint8_t>(bits >> 1)) {
+    if (!(bits & 1u)) continue;
     // the event where this pulse rises: event n (the frame start, or the previous pulse's fall)
     set_edge(back->ev[n], slot_b, ch, true);
     at = static_cast<uint16_t>(at + ticks[ch]);
@@ -153,7 +159,19 @@ uint32_t now_ticks() {
   return base + static_cast<uint16_t>(t - start);
 }
 
-uint32_t now_ms() { return now_ticks() / 2000u; }
+uint32_t now_ms() {
+  // Counted up from the tick clock by subtraction instead of a 32-bit division at every line: the main
+  // loop calls this at least once a frame, so the loop runs at most ~33 times.
+  static uint32_t ms = 0;
+  static uint32_t ms_at_ticks = 0;  // tick time of the start of millisecond `ms`
+  uint32_t gone = now_ticks() - ms_at_ticks;
+  while (gone >= 2000u) {
+    gone -= 2000u;
+    ms_at_ticks += 2000u;
+    ++ms;
+  }
+  return ms;
+}
 
 }  // namespace servo
 }  // namespace telearm

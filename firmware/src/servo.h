@@ -26,7 +26,8 @@ bool retract();
 // Builds the next frame from per-channel pulse widths (ticks) and an attached bit mask, and
 // publishes it. Only call when nothing is published (after taken() changed, or retract() was true).
 void publish(const uint16_t* ticks, uint8_t attached_mask);
-// Time since init in 0.5 us ticks (wraps after 35 min) and in ms.
+// Time since init in 0.5 us ticks (wraps after 35 min) and in ms (main loop only: call it at least
+// once every 35 min, it counts up from the last call).
 uint32_t now_ticks();
 uint32_t now_ms();
 

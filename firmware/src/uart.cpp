@@ -10,8 +10,12 @@ namespace telearm {
 namespace uart {
 
 namespace {
+// With U2X the rate is F_CPU / (8 * (UBRR0 + 1)); UBRR0 is rounded to the nearest.
 constexpr uint16_t kUbrr = static_cast<uint16_t>((config::kCpuHz / 8u + config::kBaud / 2u) / config::kBaud - 1u);
-static_assert(kUbrr == 16, "115200 baud at 16 MHz with U2X");
+constexpr uint32_t kActualBaud = config::kCpuHz / (8u * (kUbrr + 1u));
+constexpr uint32_t kErrorPermille =
+    (kActualBaud > config::kBaud ? kActualBaud - config::kBaud : config::kBaud - kActualBaud) * 1000u / config::kBaud;
+static_assert(kErrorPermille <= 25, "config.h kBaud: more than 2.5 % off at 16 MHz with U2X");
 
 // Power-of-two rings, indices wrap in uint8_t arithmetic.
 constexpr uint8_t kRxSize = 128;

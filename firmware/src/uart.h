@@ -1,5 +1,5 @@
-// Interrupt-driven USART0 with RX/TX ring buffers (AVR only). 115200 baud with U2X
-// (UBRR0 = 16: 117647 baud, +2.1 %, against -3.5 % without U2X).
+// Interrupt-driven USART0 with RX/TX ring buffers (AVR only). config.h kBaud with U2X: 115200
+// (UBRR0 = 16: 117647 baud, +2.1 %, against -3.5 % without U2X), or 1000000 / 500000 (exact).
 #pragma once
 #include <stdint.h>
 

@@ -23,3 +23,10 @@ foreach(variant hold detach)
   target_link_libraries(fw_tests_${variant} PRIVATE GTest::gtest GTest::gtest_main)
   add_test(NAME fw_tests_${variant} COMMAND fw_tests_${variant})
 endforeach()
+
+# The exhaustive proof of the multiply-and-shift pulse map: optimised in every build type (1.8e9 cases).
+add_executable(fw_pulse_map test_pulse_map.cpp ${FW_SRC}/limits.cpp)
+target_include_directories(fw_pulse_map PRIVATE ${FW_SRC})
+target_compile_options(fw_pulse_map PRIVATE -O2 -Wall -Wextra -Werror -Wconversion -Wno-sign-conversion)
+target_link_libraries(fw_pulse_map PRIVATE GTest::gtest GTest::gtest_main)
+add_test(NAME fw_pulse_map COMMAND fw_pulse_map)

@@ -155,9 +155,12 @@ class AvrSession:
 
 @contextmanager
 def avr_session(
-    elf: Path | None = None, log_path: Path | None = None, throttle: bool = True
+    elf: Path | None = None, log_path: Path | None = None, throttle: bool = True, baud: int = 115200
 ) -> Iterator[AvrSession]:
-    """Runs `elf` (default: the built firmware, built first if missing) in simavr for the block."""
+    """Runs `elf` (default: the built firmware, built first if missing) in simavr for the block.
+
+    `baud` is the rate the harness feeds host bytes at: the one the ELF was built for (firmware's
+    config.h kBaud; ``build/telearm-fw-1m.elf`` runs at 1000000)."""
     ok, why = avr_available()
     if not ok:
         raise RuntimeError(f"cannot run the firmware in simavr: {why}")
@@ -171,7 +174,7 @@ def avr_session(
     if log_path is None:
         tmpdir = tempfile.TemporaryDirectory(prefix="telearm-sim-")
         log_path = Path(tmpdir.name) / "sim.log"
-    cmd = [str(HARNESS), "--elf", str(elf), "--log", str(log_path)]
+    cmd = [str(HARNESS), "--elf", str(elf), "--log", str(log_path), "--baud", str(baud)]
     if not throttle:
         cmd.append("--no-throttle")
     err_path = log_path.with_suffix(".stderr")
