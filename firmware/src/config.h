@@ -67,8 +67,21 @@ constexpr uint8_t kBusyBit = 5;
 // Hardware (AVR) watchdog: resets a hung program. Servos come back detached after such a reset.
 constexpr uint16_t kHardwareWatchdogMs = 250;  // one of 15, 30, 60, 120, 250, 500, 1000, 2000
 
-// The servo frame: docs/protocol.md "a 20 ms servo frame".
+// The servo frame: docs/protocol.md "a 20 ms servo frame": the period while no line arrives.
 constexpr uint16_t kFrameUs = 20000;
+// A frame for a newly applied line starts as soon as the firmware has it ready instead of at the next
+// 20 ms tick, but never so soon that a channel pulses twice within kMinPeriodUs. 15 ms: analog servos
+// "are typically limited to a max of about 15 ms refreshes. Any faster and the amplifier circuit never
+// reduces its current draw" (Xtreme Power Systems X24 manual, "Servos - Frame rate"); most digital
+// servos take 5 ms frames (same source): build with -DTELEARM_MIN_PERIOD_US=5000 for those, or 20000
+// for strict 50 Hz (then lines never start a frame early).
+#ifdef TELEARM_MIN_PERIOD_US
+constexpr uint16_t kMinPeriodUs = TELEARM_MIN_PERIOD_US;
+#else
+constexpr uint16_t kMinPeriodUs = 15000;
+#endif
+static_assert(kMinPeriodUs >= 3000 && kMinPeriodUs <= kFrameUs,
+              "config.h kMinPeriodUs: 3 ms (a 2.5 ms pulse and its tail) to the 20 ms frame");
 
 // Compile-time sanity of the table: 8 pulses of at most 2500 us fit one 20 ms frame, and the map's
 // span |us_at_180 - us_at_0| is at most 2500 us (limits.h kMaxSpanTicks: the range over which the

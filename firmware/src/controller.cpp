@@ -116,10 +116,10 @@ void Controller::advance() {
   }
 }
 
-void Controller::recompute() {
+void Controller::recompute(uint8_t ms) {
   for (uint8_t i = 0; i < config::kChannels; ++i) {
     if (attached(i)) {
-      ramp_[i].recompute();
+      ramp_[i].recompute(ms);
     } else {
       ramp_[i].next = ramp_[i].base;
     }

@@ -30,8 +30,8 @@ class Controller {
 
   // The frame holding next() went out on the pins.
   void advance();
-  // Outputs changed before next() went out.
-  void recompute();
+  // Outputs changed before next() went out; the next frame starts `ms` after the one on the pins.
+  void recompute(uint8_t ms = kFrameMs);
 
   static constexpr uint8_t channels() { return config::kChannels; }
   bool attached(uint8_t ch) const { return (attached_ >> ch) & 1u; }

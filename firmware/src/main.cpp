@@ -28,12 +28,29 @@ void publish() {
   servo::publish(ticks, mask);
 }
 
-// The outputs changed: rebuild the published frame if the timer has not taken it yet. If it has,
-// the "taken" branch of the main loop steps the ramps with the new targets and publishes anyway.
+// A line changed the outputs after the frame on the pins was taken: the next one starts early.
+bool early_pending = false;
+
+// Steps the ramps for a next frame that starts as soon as allowed, publishes it and brings it in.
+void publish_early() {
+  const uint8_t ms = servo::early_ms();
+  controller.recompute(ms);
+  publish();
+  const uint8_t planned = servo::start_early(ms);
+  if (planned != ms && servo::retract()) {  // a pulse moved earlier in its frame: a later start
+    controller.recompute(planned);
+    publish();
+    servo::start_early(planned);
+  }
+}
+
+// The outputs changed: rebuild the published frame if the timer has not taken it yet, and start it
+// early. If it has, the "taken" branch of the main loop does so with the frame after it.
 void outputs_changed() {
   if (servo::retract()) {
-    controller.recompute();
-    publish();
+    publish_early();
+  } else {
+    early_pending = true;
   }
 }
 
@@ -77,7 +94,12 @@ int main() {
       seen = taken;
       controller.advance();
       if (controller.poll(servo::now_ms())) controller.recompute();  // command watchdog: hold or detach
-      publish();
+      if (early_pending) {
+        early_pending = false;
+        publish_early();
+      } else {
+        publish();
+      }
     }
     if (uart::take_overflow()) {
       // Bytes were lost: spoil the current line (ERR SYNTAX at its LF) rather than act on part of it.

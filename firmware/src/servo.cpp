@@ -20,9 +20,20 @@ struct Event {
   uint8_t b_and, b_or;
 };
 
+constexpr uint16_t kNoRise = 0xFFFF;
+// plus one tick: an edge lands up to ~4 cycles after its tick (the ISR's spin on the compare flag)
+constexpr uint16_t kMinPeriodTicks = static_cast<uint16_t>(config::kMinPeriodUs * 2u + 1u);
+// From the moment main takes back a frame to rebuild it (or to start it early) to that frame's start:
+// stepping the ramps and publishing twice (~11 000 cycles = 5 500 ticks) plus the ISR's lead.
+constexpr uint16_t kEarlyBudgetTicks = 6000;
+
 struct Schedule {
-  uint8_t n;        // events, >= 1 (event 0 is the frame start)
-  uint16_t length;  // frame length in ticks
+  uint8_t n;          // events, >= 1 (event 0 is the frame start)
+  uint16_t length;    // frame length in ticks when nothing comes sooner (the idle period, or longer)
+  uint16_t min_after; // least ticks from the start of the frame before it (the active one when this
+                      // was built) so that no channel pulses twice within kMinPeriodTicks
+  uint16_t rise[config::kChannels];  // each channel's rise from frame start, kNoRise when it is idle
+  uint8_t slot_b;                    // bit per channel: it rises in an event's second store (6 cycles on)
   Event ev[config::kChannels + 1];
 };
 
@@ -37,7 +48,7 @@ volatile uint8_t idx;          // event of `active` to do next
 volatile uint16_t next_at;     // its absolute timer time
 volatile uint16_t last_at;     // absolute timer time of the event done last
 volatile uint16_t frame_start; // absolute timer time of the current frame's start
-volatile uint16_t cur_len;     // length of the current frame
+volatile uint16_t gap;         // ticks from the current frame's start to the next one's
 volatile uint32_t ticks_at_frame;
 
 volatile uint8_t* port_reg(char p) { return p == 'B' ? &PORTB : (p == 'C' ? &PORTC : &PORTD); }
@@ -89,13 +100,16 @@ void init() {
   Schedule& s = sched[0];
   s.n = 1;
   s.length = kFrameTicks;
+  s.min_after = 0;
+  s.slot_b = 0;
+  for (uint8_t ch = 0; ch < config::kChannels; ++ch) s.rise[ch] = kNoRise;
   s.ev[0].at = 0;
   set_none(s.ev[0], false);
   set_none(s.ev[0], true);
   active = &sched[0];
   ready = false;
   idx = 0;
-  cur_len = 1000;  // the ticks from init to the first frame start
+  gap = 1000;  // the ticks from init to the first frame start
   ticks_at_frame = 0;
   TCCR1A = 0;
   TCCR1B = 0;
@@ -114,8 +128,11 @@ uint8_t taken() { return taken_count; }
 bool retract() {
   bool was;
   ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
-    was = ready;
-    ready = false;
+    // Too close to its start, main could not rebuild it in time: the ISR would find nothing ready and
+    // repeat the frame on the pins, a frame's time the ramps never stepped for. Keep it then.
+    const uint16_t left = static_cast<uint16_t>(frame_start + gap - TCNT1);
+    was = ready && left > kEarlyBudgetTicks && left <= gap;
+    if (was) ready = false;
   }
   return was;
 }
@@ -128,9 +145,27 @@ void publish(const uint16_t* ticks, uint8_t attached_mask) {
   back->ev[0].at = 0;
   set_none(back->ev[0], false);
   set_none(back->ev[0], true);
+  // The frame on the pins (or the last one, between frames): its rises decide how soon this one may
+  // start. The ISR swaps `active` only when `ready`, which is false while this runs.
+  const Schedule* prev = active;
+  uint16_t min_after = 0;
+  uint8_t slot_b_mask = 0;
   uint8_t bits = attached_mask;
   for (uint8_t ch = 0; ch < config::kChannels; ++ch, bits = static_cast<uint8_t>(bits >> 1)) {
-    if (!(bits & 1u)) continue;
+    if (!(bits & 1u)) {
+      back->rise[ch] = kNoRise;
+      continue;
+    }
+    back->rise[ch] = at;
+    const uint8_t m = static_cast<uint8_t>(1u << ch);
+    if (slot_b) slot_b_mask = static_cast<uint8_t>(slot_b_mask | m);
+    if (prev->rise[ch] != kNoRise) {
+      // start - prev_start >= prev_rise + min_period - rise, one tick more when the rise moves from
+      // the second store slot to the first (6 cycles sooner)
+      const int32_t need = static_cast<int32_t>(prev->rise[ch]) + kMinPeriodTicks - at +
+                           ((prev->slot_b & m) && !slot_b ? 1 : 0);
+      if (need > static_cast<int32_t>(min_after)) min_after = static_cast<uint16_t>(need);
+    }
     // the event where this pulse rises: event n (the frame start, or the previous pulse's fall)
     set_edge(back->ev[n], slot_b, ch, true);
     at = static_cast<uint16_t>(at + ticks[ch]);
@@ -145,7 +180,52 @@ void publish(const uint16_t* ticks, uint8_t attached_mask) {
   uint16_t len = kFrameTicks;
   if (static_cast<uint32_t>(at) + kTailTicks > len) len = static_cast<uint16_t>(at + kTailTicks);
   back->length = len;
+  // never start before the previous frame's last fall + the tail either
+  const uint16_t prev_end = static_cast<uint16_t>(prev->ev[prev->n - 1].at + kTailTicks);
+  back->min_after = min_after > prev_end ? min_after : prev_end;
+  back->slot_b = slot_b_mask;
   ready = true;  // volatile store after the plain stores above: the ISR sees a complete schedule
+}
+
+namespace {
+// The gap `g` in whole ms for the ramps: a gap start_early() set is whole ms, the regular one is 20.
+uint8_t gap_ms(uint16_t g) { return g >= kFrameTicks ? kFrameMs : static_cast<uint8_t>(g / 2000u); }
+}  // namespace
+
+uint8_t early_ms() {
+  uint16_t elapsed, planned;
+  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+    elapsed = static_cast<uint16_t>(TCNT1 - frame_start);
+    planned = gap;
+  }
+  // no sooner than the minimum period (publish() may ask a little more when pulses move earlier in
+  // the frame), and not before this firmware can have the frame ready
+  uint32_t soonest = static_cast<uint32_t>(elapsed) + kEarlyBudgetTicks;
+  if (soonest < kMinPeriodTicks) soonest = kMinPeriodTicks;
+  if (soonest >= planned) return gap_ms(planned);  // the start already planned is the soonest
+  return static_cast<uint8_t>((soonest + 1999u) / 2000u);
+}
+
+uint8_t start_early(uint8_t ms) {
+  uint8_t planned_ms = kFrameMs;
+  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+    planned_ms = gap_ms(gap);
+    if (!ready || ms >= planned_ms) break;  // taken already, or nothing sooner to plan
+    const Schedule* back = active == &sched[0] ? &sched[1] : &sched[0];
+    uint16_t g = static_cast<uint16_t>(ms * 2000u);
+    if (g < back->min_after) g = static_cast<uint16_t>((back->min_after + 1999u) / 2000u * 2000u);
+    const uint16_t elapsed = static_cast<uint16_t>(TCNT1 - frame_start);
+    if (g >= gap || static_cast<uint32_t>(elapsed) + kLeadTicks + 32u >= g) break;  // keep the plan
+    gap = g;
+    planned_ms = gap_ms(g);
+    if (idx == 0) {
+      // the ISR has already set up the wait for the planned start: move it
+      next_at = static_cast<uint16_t>(frame_start + g);
+      OCR1A = static_cast<uint16_t>(next_at - kLeadTicks);
+      TIFR1 = _BV(OCF1A);
+    }
+  }
+  return planned_ms;
 }
 
 uint32_t now_ticks() {
@@ -209,14 +289,21 @@ ISR(TIMER1_COMPA_vect) {
     last_at = t;
 
     if (i == 0) {
-      ticks_at_frame += cur_len;
-      cur_len = s->length;
+      ticks_at_frame += static_cast<uint16_t>(t - frame_start);
       frame_start = t;
+      gap = s->length;  // main may bring it in (start_early) for a line applied during this frame
     }
     uint8_t ni = static_cast<uint8_t>(i + 1);
     uint16_t nt;
     if (ni >= s->n) {
-      nt = static_cast<uint16_t>(frame_start + s->length);
+      // the next frame starts after `gap`, and never before its channels may pulse again
+      uint16_t g = gap;
+      if (ready) {
+        const Schedule* nx = s == &sched[0] ? &sched[1] : &sched[0];
+        if (nx->min_after > g) g = nx->min_after;
+      }
+      gap = g;
+      nt = static_cast<uint16_t>(frame_start + g);
       ni = 0;
     } else {
       nt = static_cast<uint16_t>(frame_start + s->ev[ni].at);

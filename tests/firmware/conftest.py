@@ -18,6 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CONFIG_H = ROOT / "firmware" / "src" / "config.h"
 DETACH_ELF = avr.BUILD_DIR / "telearm-fw-detach.elf"
 HANG_ELF = avr.BUILD_DIR / "telearm-fw-hang.elf"
+FAST_ELF = avr.BUILD_DIR / "telearm-fw-1m.elf"
 CYCLES_PER_US = avr.CPU_HZ // 1_000_000
 FRAME_CYCLES = 20_000 * CYCLES_PER_US
 
@@ -36,6 +37,13 @@ def channels() -> list[Channel]:
     table = table[: table.index("};")]
     rows = re.findall(r"\{\s*(\d+)\s*,\s*'([BCD])'\s*,\s*(\d)\s*,", table)
     return [Channel(int(i), p, int(b)) for i, p, b in rows]
+
+
+def min_period_us() -> int:
+    """config.h kMinPeriodUs as built by default (the #else branch, no TELEARM_MIN_PERIOD_US)."""
+    m = re.search(r"#else\s*constexpr uint16_t kMinPeriodUs = (\d+);", CONFIG_H.read_text())
+    assert m
+    return int(m.group(1))
 
 
 def busy_pin() -> tuple[str, int]:
@@ -113,13 +121,14 @@ def _skip_unless_available() -> None:
 @pytest.fixture(scope="session")
 def built() -> None:
     _skip_unless_available()
-    elfs = ("build/telearm-fw.elf", "build/telearm-fw-detach.elf", "build/telearm-fw-hang.elf")
+    elfs = ("build/telearm-fw.elf", "build/telearm-fw-detach.elf", "build/telearm-fw-hang.elf",
+            "build/telearm-fw-1m.elf")
     avr.build((*elfs, "build/telearm-sim"))
 
 
-def _open(elf: Path | None) -> Iterator[Firmware]:
-    with avr.avr_session(elf) as session:
-        port = serial.Serial(session.pty, 115200, timeout=5)
+def _open(elf: Path | None, baud: int = 115200) -> Iterator[Firmware]:
+    with avr.avr_session(elf, baud=baud) as session:
+        port = serial.Serial(session.pty, baud, timeout=5)
         try:
             yield Firmware(session, port)
         finally:
@@ -142,6 +151,12 @@ def fresh_fw(built: None) -> Iterator[Firmware]:
 def detach_fw(built: None) -> Iterator[Firmware]:
     """The firmware built with TELEARM_TIMEOUT_DETACH (command watchdog action: detach all)."""
     yield from _open(DETACH_ELF)
+
+
+@pytest.fixture
+def fast_fw(built: None) -> Iterator[Firmware]:
+    """The firmware built for 1 Mbaud (TELEARM_BAUD=1000000), the harness feeding it at that rate."""
+    yield from _open(FAST_ELF, baud=1_000_000)
 
 
 @pytest.fixture
