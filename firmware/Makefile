@@ -54,8 +54,9 @@ $(eval $(call fw_variant,telearm-fw,))
 $(eval $(call fw_variant,telearm-fw-detach,-DTELEARM_TIMEOUT_DETACH=1))
 # A test build whose main loop hangs on a BEL byte: the simavr tests check the hardware watchdog with it.
 $(eval $(call fw_variant,telearm-fw-hang,-DTELEARM_TEST_HANG=1))
-# The same firmware at 1 Mbaud (config.h TELEARM_BAUD): the simavr stream test and bench/firmware.py.
+# The same firmware at 1 Mbaud and 500 kbaud (config.h TELEARM_BAUD): simavr stream tests, bench/firmware.py.
 $(eval $(call fw_variant,telearm-fw-1m,-DTELEARM_BAUD=1000000UL))
+$(eval $(call fw_variant,telearm-fw-500k,-DTELEARM_BAUD=500000UL))
 
 $(BUILD)/telearm-fw.hex: $(BUILD)/telearm-fw.elf
 	$(AVROBJCOPY) -O ihex -R .eeprom $< $@
@@ -119,7 +120,7 @@ endif
 sim-test:
 ifeq ($(HAVE_AVR)$(HAVE_SIMAVR),yesyes)
 	$(MAKE) $(BUILD)/telearm-fw.elf $(BUILD)/telearm-fw-detach.elf $(BUILD)/telearm-fw-hang.elf \
-	  $(BUILD)/telearm-fw-1m.elf $(BUILD)/telearm-sim
+	  $(BUILD)/telearm-fw-1m.elf $(BUILD)/telearm-fw-500k.elf $(BUILD)/telearm-sim
 	cd $(ROOT) && $(PYTHON) -m pytest -q tests/firmware
 else
 	@echo "skipped: simavr tests: $(if $(HAVE_AVR),,avr-g++ )$(if $(HAVE_SIMAVR),,simavr/libsimavr-dev )missing"

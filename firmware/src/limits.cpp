@@ -35,26 +35,6 @@ uint32_t pulse_scale(uint16_t span_ticks) {
   return r != 0 ? q + 1u : q;
 }
 
-namespace {
-// 16 x 16 -> 32: the AVR's MUL-based __umulhisi3, not a 32 x 32 __mulsi3.
-inline uint32_t mul16(uint16_t a, uint16_t b) { return static_cast<uint32_t>(a) * static_cast<uint32_t>(b); }
-}  // namespace
-
-uint16_t scaled_offset(uint32_t mdeg, uint32_t scale) {
-  // mdeg * scale < 2^48: split mdeg = mh * 2^16 + ml (mh <= 2) and scale = sh * 2^16 + sl, and keep
-  // only what survives the shift: (ml*sl >> 16) + ml*sh + mh*scale is (mdeg*scale) >> 16 exactly
-  // (< 2^32), then + 2^18 (the half) and >> 19 (the high half-word, then 3 more bits).
-  const uint16_t ml = static_cast<uint16_t>(mdeg);
-  const uint8_t mh = static_cast<uint8_t>(mdeg >> 16);
-  const uint16_t sl = static_cast<uint16_t>(scale);
-  const uint16_t sh = static_cast<uint16_t>(scale >> 16);
-  uint32_t a = mul16(ml, sh) + static_cast<uint16_t>(mul16(ml, sl) >> 16);
-  if (mh & 1u) a += scale;
-  if (mh & 2u) a += scale << 1;
-  const uint16_t hi = static_cast<uint16_t>((a + (1ul << 18)) >> 16);
-  return static_cast<uint16_t>(hi >> 3);
-}
-
 ChannelLimits::ChannelLimits(const config::ChannelConfig& c)
     : t0_(static_cast<int16_t>(c.us_at_0 * kTicksPerUs)),
       span_(static_cast<int16_t>((c.us_at_180 - c.us_at_0) * kTicksPerUs)),
@@ -73,16 +53,6 @@ ChannelLimits::ChannelLimits(const config::ChannelConfig& c)
   lo_ = static_cast<uint32_t>(clamp32(lo, 0, static_cast<int32_t>(kMaxMdeg)));
   hi_ = static_cast<uint32_t>(clamp32(hi, 0, static_cast<int32_t>(kMaxMdeg)));
   if (lo_ > hi_) lo_ = hi_;  // limits that no angle reaches: pin the target at one end
-}
-
-uint16_t ChannelLimits::pulse_ticks(uint32_t mdeg) const {
-  if (mdeg > kMaxMdeg) mdeg = kMaxMdeg;
-  // rounded half away from zero, as round(mdeg * |span| / 180000) with the sign of span
-  const int16_t off = static_cast<int16_t>(scaled_offset(mdeg, scale_));
-  int16_t t = static_cast<int16_t>(span_ < 0 ? t0_ - off : t0_ + off);
-  if (t < static_cast<int16_t>(tmin_)) t = static_cast<int16_t>(tmin_);
-  if (t > static_cast<int16_t>(tmax_)) t = static_cast<int16_t>(tmax_);
-  return static_cast<uint16_t>(t);
 }
 
 uint32_t ChannelLimits::clamp_mdeg(uint32_t mdeg) const {

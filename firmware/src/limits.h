@@ -21,7 +21,7 @@ uint32_t pulse_scale(uint16_t span_ticks);
 // 2^-35, so the product is off by less than 180000 / 2^35 < 1/180000, the smallest distance of the
 // true quotient's fraction below the next integer: the floor never changes. Two 16x16 multiplies
 // instead of a 32-bit division (libgcc's __divmodsi4).
-uint16_t scaled_offset(uint32_t mdeg, uint32_t scale);
+inline uint16_t scaled_offset(uint32_t mdeg, uint32_t scale);
 
 class ChannelLimits {
  public:
@@ -30,7 +30,15 @@ class ChannelLimits {
 
   // Linear map 0 deg -> us_at_0, 180 deg -> us_at_180, rounded to the nearest tick, then clamped
   // into [min_us, max_us].
-  uint16_t pulse_ticks(uint32_t mdeg) const;
+  uint16_t pulse_ticks(uint32_t mdeg) const {  // inline: 8 of them at every line
+    if (mdeg > kMaxMdeg) mdeg = kMaxMdeg;
+    // rounded half away from zero, as round(mdeg * |span| / 180000) with the sign of span
+    const int16_t off = static_cast<int16_t>(scaled_offset(mdeg, scale_));
+    int16_t t = static_cast<int16_t>(span_ < 0 ? t0_ - off : t0_ + off);
+    if (t < static_cast<int16_t>(tmin_)) t = static_cast<int16_t>(tmin_);
+    if (t > static_cast<int16_t>(tmax_)) t = static_cast<int16_t>(tmax_);
+    return static_cast<uint16_t>(t);
+  }
   // The target angle range whose pulses lie inside the hard limits.
   uint32_t clamp_mdeg(uint32_t mdeg) const;
   uint32_t lo_mdeg() const { return lo_; }
@@ -45,5 +53,23 @@ class ChannelLimits {
   uint32_t lo_ = 0;
   uint32_t hi_ = kMaxMdeg;
 };
+
+// 16 x 16 -> 32: the AVR's MUL-based __umulhisi3, not a 32 x 32 __mulsi3.
+inline uint32_t mul16(uint16_t a, uint16_t b) { return static_cast<uint32_t>(a) * static_cast<uint32_t>(b); }
+
+inline uint16_t scaled_offset(uint32_t mdeg, uint32_t scale) {
+  // mdeg * scale < 2^48: split mdeg = mh * 2^16 + ml (mh <= 2) and scale = sh * 2^16 + sl, and keep
+  // only what survives the shift: (ml*sl >> 16) + ml*sh + mh*scale is (mdeg*scale) >> 16 exactly
+  // (< 2^32), then + 2^18 (the half) and >> 19 (the high half-word, then 3 more bits).
+  const uint16_t ml = static_cast<uint16_t>(mdeg);
+  const uint8_t mh = static_cast<uint8_t>(mdeg >> 16);
+  const uint16_t sl = static_cast<uint16_t>(scale);
+  const uint16_t sh = static_cast<uint16_t>(scale >> 16);
+  uint32_t a = mul16(ml, sh) + static_cast<uint16_t>(mul16(ml, sl) >> 16);
+  if (mh & 1u) a += scale;
+  if (mh & 2u) a += scale << 1;
+  const uint16_t hi = static_cast<uint16_t>((a + (1ul << 18)) >> 16);
+  return static_cast<uint16_t>(hi >> 3);
+}
 
 }  // namespace telearm

@@ -19,9 +19,6 @@ namespace {
 constexpr uint16_t kMaxAngleTenths = 1800;  // angle 0.0 to 180.0
 constexpr uint16_t kMaxSpeed = 1000;        // speed 0 to 1000
 constexpr uint16_t kMaxMillis = 60000;      // millis 0 to 60000
-// A millis field past this before its next digit is above kMaxMillis whatever the digit: it saturates
-// at 65535 (still RANGE at the field's end) instead of wrapping in 16 bits.
-constexpr uint16_t kMillisSaturate = 6500;
 inline bool is_wsp(uint8_t c) { return c == ' ' || c == '\t'; }
 // The hex digit's value, or 0xFF.
 inline uint8_t hex(uint8_t c) {
@@ -32,7 +29,7 @@ inline uint8_t hex(uint8_t c) {
 }
 }  // namespace
 
-Parser::Parser(const uint8_t* ids, uint8_t n_ids) : ids_(ids), n_ids_(n_ids) {
+Parser::Parser(const uint8_t* ids, uint8_t n_ids) : num_(0), ids_(ids), n_ids_(n_ids) {
   reset_line();
   done_count_ = 0;
   done_error_ = Error::None;
@@ -42,6 +39,7 @@ void Parser::reset_line() {
   count_ = 0;
   error_ = Error::None;
   st_ = St::Between;
+  digit_room_ = 0;
   length_ = 0;
   single_on_line_ = false;
   cur_ = Frame{FrameKind::Move, 0, 0, 0};
@@ -90,9 +88,20 @@ Parser::Result Parser::end_line() {
   return r;
 }
 
-// Runs once per received byte: the common bytes (digits, ',') take the shortest paths, numbers are
-// 16-bit, and the checksum XOR is one unconditional store (the body's value is taken at '*').
-Parser::Result Parser::feed(uint8_t c) {
+uint8_t Parser::digit_room(St st) {
+  switch (st) {
+    case St::Id: return 2;
+    case St::AngleInt: return 3;
+    case St::Speed: return 4;
+    case St::DetachId: return 2;
+    case St::Millis: return 5;
+    default: return 0;
+  }
+}
+
+// Every byte but feed()'s fast one: numbers are 16-bit, and the checksum XOR is one unconditional
+// store (the body's value is taken at '*').
+inline Parser::Result Parser::step(uint8_t c) {
   if (c == '\n') return end_line();
   const St st = st_;
   if (st == St::Discard) return Result::Pending;
@@ -243,7 +252,7 @@ Parser::Result Parser::feed(uint8_t c) {
     case St::Millis:
       if (d <= 9) {
         if (++digits_ > 5) break;
-        num_ = num_ > kMillisSaturate ? 0xFFFFu : static_cast<uint16_t>(num_ * 10u + d);
+        num_ = num_ > kSaturateAbove ? 0xFFFFu : static_cast<uint16_t>(num_ * 10u + d);
         return Result::Pending;
       }
       if ((c != '*' && c != '>') || digits_ == 0) break;
@@ -274,6 +283,12 @@ Parser::Result Parser::feed(uint8_t c) {
   }
   fail(Error::Syntax);  // every `break` above: a byte the grammar does not allow here
   return Result::Pending;
+}
+
+Parser::Result Parser::feed_slow(uint8_t c) {
+  const Result r = step(c);
+  digit_room_ = digit_room(st_);
+  return r;
 }
 
 uint8_t format_uint(char* buf, uint16_t v) {

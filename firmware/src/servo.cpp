@@ -151,13 +151,14 @@ void publish(const uint16_t* ticks, uint8_t attached_mask) {
   uint16_t min_after = 0;
   uint8_t slot_b_mask = 0;
   uint8_t bits = attached_mask;
-  for (uint8_t ch = 0; ch < config::kChannels; ++ch, bits = static_cast<uint8_t>(bits >> 1)) {
+  uint8_t m = 1;  // 1 << ch
+  for (uint8_t ch = 0; ch < config::kChannels;
+       ++ch, bits = static_cast<uint8_t>(bits >> 1), m = static_cast<uint8_t>(m << 1)) {
     if (!(bits & 1u)) {
       back->rise[ch] = kNoRise;
       continue;
     }
     back->rise[ch] = at;
-    const uint8_t m = static_cast<uint8_t>(1u << ch);
     if (slot_b) slot_b_mask = static_cast<uint8_t>(slot_b_mask | m);
     if (prev->rise[ch] != kNoRise) {
       // start - prev_start >= prev_rise + min_period - rise, one tick more when the rise moves from

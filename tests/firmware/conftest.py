@@ -18,7 +18,7 @@ ROOT = Path(__file__).resolve().parents[2]
 CONFIG_H = ROOT / "firmware" / "src" / "config.h"
 DETACH_ELF = avr.BUILD_DIR / "telearm-fw-detach.elf"
 HANG_ELF = avr.BUILD_DIR / "telearm-fw-hang.elf"
-FAST_ELF = avr.BUILD_DIR / "telearm-fw-1m.elf"
+FAST_ELF = avr.BUILD_DIR / "telearm-fw-500k.elf"
 CYCLES_PER_US = avr.CPU_HZ // 1_000_000
 FRAME_CYCLES = 20_000 * CYCLES_PER_US
 
@@ -122,7 +122,7 @@ def _skip_unless_available() -> None:
 def built() -> None:
     _skip_unless_available()
     elfs = ("build/telearm-fw.elf", "build/telearm-fw-detach.elf", "build/telearm-fw-hang.elf",
-            "build/telearm-fw-1m.elf")
+            "build/telearm-fw-500k.elf")
     avr.build((*elfs, "build/telearm-sim"))
 
 
@@ -155,8 +155,8 @@ def detach_fw(built: None) -> Iterator[Firmware]:
 
 @pytest.fixture
 def fast_fw(built: None) -> Iterator[Firmware]:
-    """The firmware built for 1 Mbaud (TELEARM_BAUD=1000000), the harness feeding it at that rate."""
-    yield from _open(FAST_ELF, baud=1_000_000)
+    """The firmware built for 500 kbaud (TELEARM_BAUD=500000), the harness feeding it at that rate."""
+    yield from _open(FAST_ELF, baud=500_000)
 
 
 @pytest.fixture

@@ -61,19 +61,23 @@ def test_ramp_takes_the_commanded_time(fw: Firmware) -> None:
     assert fw.command(f"<{ch.id},90.0,90>") == "OK 1"  # 90 deg at 90 deg/s: 1 s
     start = fw.reply_cycle(2)
     log = fw.session.wait_cycle(start + 60 * FRAME_CYCLES, timeout_s=60)
-    pulses = log.pulses(ch.port, ch.bit, after_cycle=start)
+    pulses = log.pulses(ch.port, ch.bit, after_cycle=settle + 2 * FRAME_CYCLES)  # a few at 0.0 first
     widths_us = [w / CYCLES_PER_US for _, w in pulses]
     moving = [i for i, w in enumerate(widths_us) if w > expected_us(0.0) + 1.0]
     done = [i for i, w in enumerate(widths_us) if abs(w - expected_us(90.0)) <= 1.0]
-    assert moving and done
+    assert moving and done and moving[0] > 0
     first_move, first_done = moving[0], done[0]
-    # 50 steps of 1.8 deg, one per 20 ms frame: from the first moved pulse to the first final one 49 frames
-    elapsed_s = (pulses[first_done][0] - pulses[first_move][0]) / (CYCLES_PER_US * 1e6)
-    assert abs(elapsed_s - 0.98) <= 0.025, elapsed_s
-    # the ramp is linear: 1.8 deg (20 us) a frame, monotonic
-    steps = [b - a for a, b in zip(widths_us[first_move:first_done], widths_us[first_move + 1 : first_done + 1],
-                                    strict=True)]
-    assert all(abs(s - 20.0) <= 1.0 for s in steps), steps
+    # the ramp runs from the frame on the pins when the line was applied (the one before the first moved
+    # pulse: a line's frame may start early, so frames are not all 20 ms apart) at 90 deg/s: 90 deg take
+    # 1.000 s, reached in the first frame at or after that ("done" is within 1 us = 0.09 deg = 1 ms of it)
+    from_rise = pulses[first_move - 1][0]
+    elapsed_s = (pulses[first_done][0] - from_rise) / (CYCLES_PER_US * 1e6)
+    assert 1.0 - 0.0015 <= elapsed_s <= 1.0 + 0.0205, elapsed_s
+    # linear in time: 1.8 deg (20 us) per 20 ms, i.e. 1 us of pulse per ms between any two pulses
+    for i in range(first_move, first_done - 1):
+        (r0, _), (r1, _) = pulses[i - 1], pulses[i]
+        step_us = widths_us[i] - widths_us[i - 1]
+        assert abs(step_us - (r1 - r0) / (1000 * CYCLES_PER_US)) <= 1.0, (i, step_us, (r1 - r0) / CYCLES_PER_US)
     # the first moved pulse starts within two frames of the reply
     assert pulses[first_move][0] - start <= 2 * FRAME_CYCLES
     assert all(abs(w - expected_us(90.0)) <= 1.0 for w in widths_us[first_done:])
