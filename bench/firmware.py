@@ -1,10 +1,15 @@
-"""Firmware figures, measured on the real image in simavr: parse+apply cost of one 8-servo batch line,
-end-to-end latency from the host's write to the new pulse width, flash/RAM use, fuzz executions.
+"""Firmware figures, measured on the real images in simavr, before (the firmware as it was at a git ref,
+built here from that ref's firmware/ in a temporary directory) and after (this tree) side by side in one
+run: parse+apply cost of one 8-servo batch line, latency from the first byte of a line to the first
+pulse with the new width (at 115200 and, for this tree, at 1 Mbaud), whether the main loop keeps up with
+a continuous stream of lines at 500 kbaud and 1 Mbaud, flash/RAM use, fuzz executions.
 
-    .venv/bin/python bench/firmware.py [--trials 20] [--fuzz-runs 500000] [--json out.json]
+    .venv/bin/python bench/firmware.py [--before REF] [--trials 20] [--fuzz-runs 500000] [--json out.json]
 
 Cycle counts come from the busy pin (config.h kBusyPin, high while the main loop parses/applies a
-received byte; interrupts that land inside are included) in the simulator's pin-change log.
+received byte; interrupts that land inside are included) in the simulator's pin-change log. Both images
+run in this tree's harness (build/telearm-sim). simavr counts 11 bits a byte (a parity bit it always
+adds), so its 1 Mbaud byte takes 11 us where a real one takes 10 us.
 """
 
 from __future__ import annotations
@@ -15,7 +20,11 @@ import re
 import statistics
 import subprocess
 import sys
+import tarfile
+import tempfile
 import time
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 
 import serial
@@ -26,6 +35,32 @@ ROOT = Path(__file__).resolve().parents[1]
 VECTORS = json.loads((ROOT / "tests" / "vectors" / "protocol.json").read_text())
 FRAME_CYCLES = 320_000  # 20 ms at 16 MHz
 CYCLES_PER_US = avr.CPU_HZ // 1_000_000
+#: The firmware before issue 14's speed work (the commit branch firmware-speed started from).
+DEFAULT_BEFORE = "a55368e"
+FAST_ELF = avr.BUILD_DIR / "telearm-fw-1m.elf"
+MID_ELF = avr.BUILD_DIR / "telearm-fw-500k.elf"
+
+
+@contextmanager
+def before_elf(ref: str) -> Iterator[Path]:
+    """The default image of `ref`'s firmware/, built in a temporary directory."""
+    with tempfile.TemporaryDirectory(prefix="telearm-fw-before-") as tmp:
+        archive: bytes = subprocess.run(
+            ["git", "-C", str(ROOT), "archive", "--format=tar", ref, "firmware"],
+            capture_output=True, check=True,
+        ).stdout
+        tar_path = Path(tmp) / "fw.tar"
+        tar_path.write_bytes(archive)
+        with tarfile.open(tar_path) as tar:
+            tar.extractall(tmp, filter="data")
+        fw_dir = Path(tmp) / "firmware"
+        proc = subprocess.run(
+            ["make", "-C", str(fw_dir), "--no-print-directory", "build/telearm-fw.elf"],
+            capture_output=True, text=True, check=False,
+        )
+        if proc.returncode != 0:
+            raise RuntimeError(f"building the firmware of {ref} failed:\n{proc.stdout}\n{proc.stderr}")
+        yield fw_dir / "build" / "telearm-fw.elf"
 
 
 def _config_pins() -> tuple[list[tuple[str, int]], tuple[str, int]]:
@@ -39,8 +74,8 @@ def _config_pins() -> tuple[list[tuple[str, int]], tuple[str, int]]:
     return pins, (port.group(1), int(bit.group(1)))
 
 
-def sizes() -> dict[str, int]:
-    out = subprocess.run(["avr-size", "-A", str(avr.DEFAULT_ELF)], capture_output=True, text=True, check=True)
+def sizes(elf: Path) -> dict[str, int]:
+    out = subprocess.run(["avr-size", "-A", str(elf)], capture_output=True, text=True, check=True)
     sec = {m.group(1): int(m.group(2)) for m in re.finditer(r"^\.(\w+)\s+(\d+)", out.stdout, re.M)}
     return {
         "flash_bytes": sec.get("text", 0) + sec.get("data", 0),
@@ -59,7 +94,7 @@ def _readline(port: serial.Serial, timeout_s: float = 10.0) -> str:
 
 
 def _eight(angle_offset: float) -> bytes:
-    line = VECTORS["encode"][-1]["bytes"]  # "eight servos", the host's canonical 8-move line
+    line: str = VECTORS["encode"][-1]["bytes"]  # "eight servos", the host's canonical 8-move line
     assert line.count("<") == 8
     if angle_offset == 0:
         return line.encode("ascii")
@@ -67,15 +102,15 @@ def _eight(angle_offset: float) -> bytes:
     return (moves + "\n").encode("ascii")
 
 
-def measure_sim(trials: int) -> dict[str, object]:
+def measure_sim(elf: Path, baud: int, trials: int) -> dict[str, object]:
     pins, busy = _config_pins()
     parse_total: list[int] = []
     parse_lf: list[int] = []
     e2e_wall_ms: list[float] = []
     e2e_sim_ms: list[float] = []
     line_bytes = len(_eight(0))
-    with avr.avr_session() as s:
-        port = serial.Serial(s.pty, 115200, timeout=10)
+    with avr.avr_session(elf, baud=baud) as s:
+        port = serial.Serial(s.pty, baud, timeout=10)
         port.write(b"<V>\n")
         assert _readline(port) == "VER telearm-fw 1 8"
         lines_read = 1
@@ -124,6 +159,8 @@ def measure_sim(trials: int) -> dict[str, object]:
         return {"min": float(min(v)), "median": float(statistics.median(v)), "max": float(max(v))}
 
     return {
+        "elf": str(elf),
+        "baud": baud,
         "trials": trials,
         "line_bytes": line_bytes,
         "parse_apply_cycles": summary(parse_total),
@@ -131,6 +168,48 @@ def measure_sim(trials: int) -> dict[str, object]:
         "lf_apply_cycles": summary(parse_lf),
         "e2e_wall_ms": summary(e2e_wall_ms),
         "e2e_sim_ms": summary(e2e_sim_ms),
+    }
+
+
+def measure_stream(elf: Path, baud: int, lines: int) -> dict[str, object]:
+    """`lines` different 8-servo lines written back to back: how many came back OK (a line the RX ring
+    overflowed on comes back ERR SYNTAX, or merges with the next), the bytes' rate into the UART, and the
+    main loop's busy cycles per byte against the real byte time at `baud` (10 bits)."""
+    pins, busy = _config_pins()
+    ids = [i for i in range(1, len(pins) + 1)]
+    text = [
+        "".join(f"<{c},{(k * 7 + j * 13) % 1800 / 10:.1f},{(k + j) % 300}>" for j, c in enumerate(ids)) + "\n"
+        for k in range(lines)
+    ]
+    data = "".join(text).encode("ascii")
+    with avr.avr_session(elf, baud=baud) as s:
+        port = serial.Serial(s.pty, baud, timeout=10)
+        port.write(b"<V>\n")
+        assert _readline(port) == "VER telearm-fw 1 8"
+        before = s.log().last_cycle
+        port.write(data)
+        replies: list[str] = []
+        port.timeout = 3.0
+        while len(replies) < lines:
+            raw = port.readline()
+            if not raw.endswith(b"\n"):
+                break  # lines merged by lost LFs get no reply of their own
+            replies.append(raw.decode("ascii").rstrip("\n"))
+        log = s.wait_cycle(s.log().last_cycle + FRAME_CYCLES)
+        port.close()
+    rx = [e.cycle for e in log.uart if e.direction == "R" and e.cycle > before]
+    span = rx[-1] - rx[0]
+    busy_cycles = sum(w for r, w in log.pulses(*busy, after_cycle=rx[0]) if r <= rx[-1])
+    return {
+        "baud": baud,
+        "lines": lines,
+        "bytes": len(data),
+        "ok": sum(1 for r in replies if r == "OK 8"),
+        "errors": sum(1 for r in replies if r.startswith("ERR")),
+        "bytes_per_s_simulated": (len(rx) - 1) / (span / avr.CPU_HZ),
+        "busy_cycles_per_byte": busy_cycles / len(rx),
+        "real_byte_cycles": avr.CPU_HZ * 10 / baud,
+        "busy_share_of_stream": busy_cycles / span,
     }
 
 
@@ -147,7 +226,9 @@ def fuzz(runs: int) -> dict[str, object]:
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--before", default=DEFAULT_BEFORE, help="git ref of the firmware to compare with")
     ap.add_argument("--trials", type=int, default=20)
+    ap.add_argument("--stream-lines", type=int, default=120)
     ap.add_argument("--fuzz-runs", type=int, default=500_000)
     ap.add_argument("--json", type=Path)
     args = ap.parse_args()
@@ -155,31 +236,58 @@ def main() -> int:
     if not ok:
         print(f"skipped: {why}")
         return 0
-    avr.build(("build/telearm-fw.elf", "build/telearm-sim"))
-    res: dict[str, object] = {"size": sizes(), "sim": measure_sim(args.trials), "fuzz": fuzz(args.fuzz_runs)}
-    sz = res["size"]
-    sim = res["sim"]
-    fz = res["fuzz"]
-    assert isinstance(sz, dict) and isinstance(sim, dict) and isinstance(fz, dict)
+    avr.build(("build/telearm-fw.elf", f"build/{FAST_ELF.name}", f"build/{MID_ELF.name}", "build/telearm-sim"))
+    with before_elf(args.before) as old_elf:
+        before = {"ref": args.before, "size": sizes(old_elf), "sim": measure_sim(old_elf, 115200, args.trials),
+                  "stream_115200": measure_stream(old_elf, 115200, args.stream_lines)}
+    after = {
+        "size": sizes(avr.DEFAULT_ELF),
+        "sim": measure_sim(avr.DEFAULT_ELF, 115200, args.trials),
+        "sim_1m": measure_sim(FAST_ELF, 1_000_000, args.trials),
+        "stream_115200": measure_stream(avr.DEFAULT_ELF, 115200, args.stream_lines),
+        "stream_500k": measure_stream(MID_ELF, 500_000, args.stream_lines),
+        "stream_1m": measure_stream(FAST_ELF, 1_000_000, args.stream_lines),
+        "fuzz": fuzz(args.fuzz_runs),
+    }
+    res = {"before": before, "after": after}
 
-    def mmm(d: dict[str, float], fmt: str) -> str:
-        return " / ".join(format(d[k], fmt) for k in ("min", "median", "max"))
+    def mmm(d: object, fmt: str, scale: float = 1.0) -> str:
+        assert isinstance(d, dict)
+        return " / ".join(format(scale * d[k], fmt) for k in ("min", "median", "max"))
+
+    def stream_cell(st: object) -> str:
+        assert isinstance(st, dict)
+        return (f"{st['ok']}/{st['lines']} OK, busy {st['busy_cycles_per_byte']:.0f} cyc/byte "
+                f"(real byte {st['real_byte_cycles']:.0f})")
+
+    b, a, a1 = before["sim"], after["sim"], after["sim_1m"]
+    assert isinstance(b, dict) and isinstance(a, dict) and isinstance(a1, dict)
+    bs, as_ = before["size"], after["size"]
+    assert isinstance(bs, dict) and isinstance(as_, dict)
+    fz = after["fuzz"]
+    assert isinstance(fz, dict)
+    def three(key: str, fmt: str, scale: float = 1.0) -> tuple[str, str, str]:
+        return mmm(b[key], fmt, scale), mmm(a[key], fmt, scale), mmm(a1[key], fmt, scale)
 
     rows = [
-        ("parse+apply one 8-servo line, cycles (min/median/max)", mmm(sim["parse_apply_cycles"], ".0f")),
-        ("  as share of the 20 ms frame (320 000 cycles)",
-         mmm({k: 100 * v for k, v in sim["parse_apply_share_of_frame"].items()}, ".2f") + " %"),
-        ("  of which the LF (apply + reply), cycles", mmm(sim["lf_apply_cycles"], ".0f")),
-        ("host write -> first new pulse, wall ms", mmm(sim["e2e_wall_ms"], ".1f")),
-        ("first byte in UART -> first new pulse, simulated ms", mmm(sim["e2e_sim_ms"], ".1f")),
-        ("flash", f"{sz['flash_bytes']} of {sz['flash_total']} bytes"),
-        ("RAM (static: .data + .bss)", f"{sz['ram_static_bytes']} of {sz['ram_total']} bytes"),
-        ("fuzz executions without a crash", f"{fz['executed']}" + ("" if fz["ok"] else " (FAILED)")),
+        ("parse+apply one 8-servo line, cycles (min/median/max)", *three("parse_apply_cycles", ".0f")),
+        ("  as share of the 20 ms frame, %", *three("parse_apply_share_of_frame", ".2f", 100)),
+        ("  of which the LF (apply + reply), cycles", *three("lf_apply_cycles", ".0f")),
+        ("first byte in UART -> first new pulse, simulated ms", *three("e2e_sim_ms", ".1f")),
+        ("host write -> first new pulse, wall ms", *three("e2e_wall_ms", ".1f")),
+        (f"{args.stream_lines} lines back to back", stream_cell(before["stream_115200"]),
+         stream_cell(after["stream_115200"]), stream_cell(after["stream_1m"])),
+        ("  ... at 500 kbaud", "-", stream_cell(after["stream_500k"]), "-"),
+        ("flash (.text + .data), bytes of 32768", str(bs["flash_bytes"]), str(as_["flash_bytes"]), "same image"),
+        ("RAM static (.data + .bss), bytes of 2048", str(bs["ram_static_bytes"]), str(as_["ram_static_bytes"]),
+         "same image"),
+        ("fuzz executions without a crash", "-", f"{fz['executed']}" + ("" if fz["ok"] else " (FAILED)"), "-"),
     ]
-    width = max(len(r[0]) for r in rows)
-    print(f"telearm-fw figures ({sim['trials']} trials, line of {sim['line_bytes']} bytes)")
-    for name, val in rows:
-        print(f"  {name:<{width}}  {val}")
+    head = ("figure", f"before ({args.before}, 115200)", "after (115200)", "after (1 Mbaud build)")
+    widths = [max(len(r[i]) for r in [*rows, head]) for i in range(4)]
+    print(f"telearm-fw before/after ({args.trials} trials, line of {a['line_bytes']} bytes)")
+    for r in [head, *rows]:
+        print("  " + "  ".join(f"{c:<{w}}" for c, w in zip(r, widths, strict=True)))
     if args.json:
         args.json.write_text(json.dumps(res, indent=2) + "\n")
     return 0 if fz["ok"] else 1

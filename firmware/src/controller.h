@@ -36,6 +36,12 @@ class Controller {
   static constexpr uint8_t channels() { return config::kChannels; }
   bool attached(uint8_t ch) const { return (attached_ >> ch) & 1u; }
   uint8_t attached_mask() const { return attached_; }  // bit ch: channel ch is attached
+  // Some attached channel's next position depends on how long the next frame is (a ramp on its way).
+  bool ramping() const {
+    for (uint8_t i = 0; i < config::kChannels; ++i)
+      if (attached(i) && ramp_[i].speed != 0 && ramp_[i].base != ramp_[i].target) return true;
+    return false;
+  }
   // Pulse width of the next frame in 0.5 us ticks.
   uint16_t next_pulse_ticks(uint8_t ch) const { return limits_[ch].pulse_ticks(ramp_[ch].next); }
   const Ramp& ramp(uint8_t ch) const { return ramp_[ch]; }

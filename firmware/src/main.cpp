@@ -37,7 +37,9 @@ void publish_early() {
   controller.recompute(ms);
   publish();
   const uint8_t planned = servo::start_early(ms);
-  if (planned != ms && servo::retract()) {  // a pulse moved earlier in its frame: a later start
+  // A pulse moved earlier in its frame, so the frame starts later than the ramps were stepped for:
+  // step them again (jumps and ramps at rest do not care how long a frame is).
+  if (planned != ms && controller.ramping() && servo::retract()) {
     controller.recompute(planned);
     publish();
     servo::start_early(planned);

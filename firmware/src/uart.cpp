@@ -17,10 +17,9 @@ constexpr uint32_t kErrorPermille =
     (kActualBaud > config::kBaud ? kActualBaud - config::kBaud : config::kBaud - kActualBaud) * 1000u / config::kBaud;
 static_assert(kErrorPermille <= 25, "config.h kBaud: more than 2.5 % off at 16 MHz with U2X");
 
-// Power-of-two rings, indices wrap in uint8_t arithmetic.
-constexpr uint8_t kRxSize = 128;
-constexpr uint8_t kRxMask = kRxSize - 1;
-uint8_t rx_buf[kRxSize];
+// 256-byte rings: indices wrap in uint8_t arithmetic. The RX ring holds what arrives while the main
+// loop applies a line (~10 000 cycles: 60 bytes at 1 Mbaud).
+uint8_t rx_buf[256];
 volatile uint8_t rx_head;  // written by the ISR
 volatile uint8_t rx_tail;  // written by main
 volatile bool rx_overflow;
@@ -42,7 +41,7 @@ bool read(uint8_t* byte) {
   uint8_t t = rx_tail;
   if (t == rx_head) return false;
   *byte = rx_buf[t];
-  rx_tail = static_cast<uint8_t>((t + 1) & kRxMask);
+  rx_tail = static_cast<uint8_t>(t + 1);
   return true;
 }
 
@@ -71,7 +70,7 @@ using namespace telearm::uart;
 ISR(USART_RX_vect) {
   uint8_t c = UDR0;
   uint8_t h = rx_head;
-  uint8_t next = static_cast<uint8_t>((h + 1) & kRxMask);
+  uint8_t next = static_cast<uint8_t>(h + 1);
   if (next == rx_tail) {
     rx_overflow = true;
     return;
