@@ -93,6 +93,16 @@ def _readline(port: serial.Serial, timeout_s: float = 10.0) -> str:
     return raw.decode("ascii").rstrip("\n")
 
 
+def _received(s: avr.AvrSession, n: int) -> int:
+    """Waits until the log shows `n` bytes received (it is flushed once a simulated ms); returns n."""
+    deadline = time.monotonic() + 10.0
+    while sum(1 for e in s.log().uart if e.direction == "R") < n:
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"the log never showed {n} received bytes")
+        time.sleep(0.005)
+    return n
+
+
 def _eight(angle_offset: float) -> bytes:
     line: str = VECTORS["encode"][-1]["bytes"]  # "eight servos", the host's canonical 8-move line
     assert line.count("<") == 8
@@ -114,11 +124,12 @@ def measure_sim(elf: Path, baud: int, trials: int) -> dict[str, object]:
         port.write(b"<V>\n")
         assert _readline(port) == "VER telearm-fw 1 8"
         lines_read = 1
+        sent = 4
         for k in range(trials):
             # 1. parse + apply cycles of the canonical eight-servo line
-            log0 = s.log()
-            n_r0 = sum(1 for e in log0.uart if e.direction == "R")
+            n_r0 = _received(s, sent)
             port.write(_eight(0))
+            sent += line_bytes
             assert _readline(port) == "OK 8"
             lines_read += 1
             log = s.wait_cycle(s.log().last_cycle + 2 * 16000)
@@ -136,7 +147,8 @@ def measure_sim(elf: Path, baud: int, trials: int) -> dict[str, object]:
             ch_port, ch_bit = pins[0]
             angle = 30.0 + (120.0 if k % 2 == 0 else 60.0)
             want_us = 500.0 + angle * 2000.0 / 180.0
-            n_r1 = sum(1 for e in s.log().uart if e.direction == "R")
+            n_r1 = _received(s, sent)
+            sent += len(_eight(angle - 30.0))
             t_write = time.monotonic_ns()
             port.write(_eight(angle - 30.0))
             assert _readline(port) == "OK 8"
