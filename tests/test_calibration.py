@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from telearm.calibration import MARGIN_DEG, Calibration, write_calibrated
+from telearm.kinematics import load_robot_model
 from telearm.links.emulator import emulated_controller
 from telearm.protocols import make_protocol
 from telearm.protocols.telearm_ascii import LineParser
@@ -60,19 +61,26 @@ def test_marks_become_trim_rest_limits_and_invert(tmp_path: Path) -> None:
     assert cal.key("q") == "saving" and cal.saved
     values = cal.values()
     assert values[1] == {"limits": [10 + MARGIN_DEG, 170 - MARGIN_DEG], "trim": -5.0, "rest": 85.0}
-    # Inverting servo 2: the rest pose (Beta 180) used to map onto 180; now onto 0, so trim 180 keeps it.
-    assert values[2] == {"trim": 180.0, "rest": 180.0, "invert": True}
+    # Servo 2 drives the shoulder roll as 180 - roll (docs/kinematics.md): at rest the roll is 0, so once
+    # inverted (180 + roll) it still needs no trim to sit at 180.
+    assert values[2] == {"trim": 0.0, "rest": 180.0, "invert": True}
     assert all(values[i] == {} for i in range(3, 9))
     out = tmp_path / "telebot.calibrated.toml"
     robot = write_calibrated(TELEBOT, values, out)
     assert robot.servos[0].limits == (12.0, 168.0) and robot.servos[0].trim == -5.0
     text = out.read_text()
     assert "# The paper's robot" in text  # the file's comments are kept
-    # What the calibration promises: the operator's rest pose now drives each servo to its marked zero.
-    m = ServoMap(robot, robot.channels)
-    rest_pose = np.array([90.0, 180.0, 90.0, 90.0, 90.0, 180.0, 90.0, 90.0])
-    servo, _ = m.apply(rest_pose)
+    # What the calibration promises: the robot's rest pose, through the joint drive the default retargeter
+    # uses, now puts each servo on its marked zero.
+    before = load_robot(TELEBOT)
+    q_rest = load_robot_model(before).servo_to_joints(np.array([x.rest for x in before.servos]))
+    after = load_robot_model(robot)
+    servo = after.joints_to_servo(q_rest)
     assert servo[0] == pytest.approx(85.0) and servo[1] == pytest.approx(180.0)
+    assert servo[2:] == pytest.approx([x.rest for x in before.servos[2:]])
+    # A robot of servos alone (no joints) is calibrated through the paper's map instead.
+    plain = ServoMap(robot, robot.channels)
+    assert plain.apply(np.array([90.0, 180.0, 90.0, 90.0, 90.0, 180.0, 90.0, 90.0]))[0][0] == pytest.approx(85.0)
 
 
 def test_bad_marks_are_refused_and_nothing_is_saved() -> None:
@@ -106,3 +114,13 @@ def test_the_command_drives_a_controller_from_piped_keys(tmp_path: Path) -> None
     assert "wrote" in proc.stdout and load_robot(out).servos[0].rest == 110.0
     assert channels[1].target == 110.0 and channels[2].target == 180.0  # servo 1 jogged, then servo 2 to rest
     assert [channels[i].attached for i in range(1, 9)] == [True, True] + [False] * 6  # nothing else moved
+
+
+def test_a_servo_without_a_joint_is_trimmed_through_the_papers_map() -> None:
+    from telearm.servo import parse_robot
+
+    robot = parse_robot({"servo": [{"id": 2, "angle": "right.beta", "rest": 180.0}]})
+    cal = Calibration(robot, make_protocol(robot.protocol), [].append)
+    cal.key("i")
+    # The rest pose (Beta 180) maps onto 180; inverted it maps onto 0, so a trim of 180 keeps it at 180.
+    assert cal.values()[2] == {"trim": 180.0, "rest": 180.0, "invert": True}

@@ -3,8 +3,9 @@ then write ``trim``/``rest``, ``limits`` and ``invert`` into a copy of the robot
 
 The zero pose is the robot's rest pose as its robot file describes it (Telebot: arms hanging down, the
 paper's Alpha 90, Beta 180, Gamma 90, Delta 90): where the servo really has to be for that pose becomes
-its ``rest``, and the difference to the file's ``rest`` becomes ``trim`` (which shifts the paper's
-``map()``), so the operator's arms-down pose and the robot's agree. The stops are written pulled in by a
+its ``rest``, and ``trim`` shifts the servo's drive (the joint drive where the servo names a joint, as the
+default kinematic retargeter uses it; else the paper's ``map()``) so the operator's arms-down pose and the
+robot's agree. The stops are written pulled in by a
 margin so the horn never presses against them. ``invert`` flips the servo's direction when ``+`` turns
 it the wrong way. Only the servo being calibrated moves, slowly, and never outside the protocol's range.
 The copy keeps the file's comments and layout (tomlkit) and is loaded back exactly as a hand-edited file
@@ -176,9 +177,15 @@ class Calibration:
 def _trim(spec: ServoSpec, zero: float, invert: bool) -> float:
     """The trim that puts the servo at ``zero`` when the operator is in the rest pose, under ``invert``.
 
-    The rest pose's angle is read back through the file's own map (``rest - trim`` inverted); the new trim
-    is what the new map leaves between that angle's servo value and ``zero``.
+    The rest pose's angle is read back through the drive the robot uses by default (a servo that names a
+    ``joint`` is driven by ``joint_zero + joint_gain * joint + trim``, the kinematic retargeter's; else by the
+    paper's ``map()``); the new trim is what the new drive leaves between that angle's servo value and
+    ``zero``. Without a change of ``invert`` both drives give the same trim.
     """
+    if spec.joint is not None:
+        joint = (spec.rest - spec.joint_zero - spec.trim) / spec.joint_gain
+        gain = -spec.joint_scale if invert else spec.joint_scale
+        return float(zero - spec.joint_zero - gain * joint)
     (in0, in1), (s0, s1) = spec.input_range, spec.servo_range
     out_old = (s1, s0) if spec.invert else (s0, s1)
     out_new = (s1, s0) if invert else (s0, s1)
