@@ -1,31 +1,29 @@
-"""bench/filters.py's own statistics and search helpers (the bench itself needs ../shared/data and minutes)."""
+"""bench/filterbench's statistics, search and scoring helpers (the full bench needs ../shared/data and minutes)."""
 
 from __future__ import annotations
-
-import importlib.util
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-_PATH = Path(__file__).resolve().parents[2] / "bench" / "filters.py"
-_spec = importlib.util.spec_from_file_location("bench_filters", _PATH)
-assert _spec is not None and _spec.loader is not None
-bench = importlib.util.module_from_spec(_spec)
-sys.modules["bench_filters"] = bench
-_spec.loader.exec_module(bench)
+from filterbench import scoring
+from filterbench.comparisons import keraal_channels
+from filterbench.context import BenchContext, Case
+from filterbench.data import dhp19_cases, keraal_cases
+from filterbench.entries import BOUNDS, DEFAULT, PEERS
+from filterbench.scoring import raw_lags, score
+from filterbench.search import meaningful
+from filterbench.statistics import channel_rmse, rmse_difference_ci
 
 
 def test_rmse_difference_ci_is_zero_for_identical_errors_and_sees_a_real_difference():
     rng = np.random.default_rng(0)
     a = rng.normal(0.0, 5.0, (99, 8))
-    assert bench.rmse_difference_ci(a, a.copy(), n=200) == (0.0, 0.0, 0.0)
-    d, lo, hi = bench.rmse_difference_ci(1.2 * a, a, n=400)
-    assert d == pytest.approx(0.2 * bench._channel_rmse(a))
+    assert rmse_difference_ci(a, a.copy(), n=200) == (0.0, 0.0, 0.0)
+    d, lo, hi = rmse_difference_ci(1.2 * a, a, n=400)
+    assert d == pytest.approx(0.2 * channel_rmse(a))
     assert 0.0 < lo < d < hi  # 20 % larger errors everywhere: the interval excludes 0
     noise = a + rng.normal(0.0, 0.5, a.shape)
-    d, lo, hi = bench.rmse_difference_ci(noise, a, n=400)
+    d, lo, hi = rmse_difference_ci(noise, a, n=400)
     assert lo < 0.3 and hi > -0.3 and lo < hi
 
 
@@ -35,17 +33,17 @@ def test_rmse_difference_ci_keeps_sparse_channels_and_the_same_frames():
     b = a + 1.0
     a[:80, 2] = np.nan  # a channel scored on its last 19 frames only (KERAAL's Gamma)
     b[10:20, 0] = np.nan  # a frame missing in one series is left out of both
-    d, lo, hi = bench.rmse_difference_ci(a, b, block=15, n=300)
+    d, lo, hi = rmse_difference_ci(a, b, block=15, n=300)
     both = np.isfinite(a) & np.isfinite(b)
-    expected = bench._channel_rmse(np.where(both, a, np.nan)) - bench._channel_rmse(np.where(both, b, np.nan))
+    expected = channel_rmse(np.where(both, a, np.nan)) - channel_rmse(np.where(both, b, np.nan))
     assert d == pytest.approx(expected)
     assert np.isfinite([lo, hi]).all()
-    short = bench.rmse_difference_ci(a[:5], b[:5], block=15, n=50)  # shorter than a block: still defined
+    short = rmse_difference_ci(a[:5], b[:5], block=15, n=50)  # shorter than a block: still defined
     assert np.isfinite(short).all()
 
 
 def test_meaningful_drops_only_parameters_that_do_nothing():
-    m = bench.meaningful
+    m = meaningful
     assert m("telearm", {"model": "cp", "lead": 0.05, "q": 1.0}) == {"model": "cp", "q": 1.0}
     assert m("telearm", {"lead": 0.05}) == {}  # the default model is constant position
     assert m("telearm", {"model": "cv", "lead": 0.05}) == {"model": "cv", "lead": 0.05}
@@ -59,27 +57,27 @@ def test_meaningful_drops_only_parameters_that_do_nothing():
 
 
 @pytest.fixture
-def bench_cases(shared_data, monkeypatch):
-    """The bench's KERAAL and DHP19 TEST cases (the other data sets are not needed here)."""
-    _, test, _ = bench.keraal_cases()
-    cases = {"keraal": {"test": test}, "dhp19": {"test": bench.dhp19_cases(("S1_1_3.mat",), 100)}}
-    monkeypatch.setattr(bench, "CASES", cases)
-    return cases
+def bench_ctx(shared_data):
+    """A context with the bench's KERAAL and DHP19 TEST cases (the other data sets are not needed here)."""
+    ctx = BenchContext(data_dir=shared_data)
+    _, test, _ = keraal_cases(ctx)
+    ctx.cases = {"keraal": {"test": test}, "dhp19": {"test": dhp19_cases(ctx, ("S1_1_3.mat",), 100)}}
+    return ctx
 
 
-def test_keraal_channels_breaks_the_scored_rmse_down_per_channel(bench_cases):
-    results = {("keraal", f): {"params": {}} for f in (*bench.PEERS, *bench.BOUNDS)}
-    per = bench.keraal_channels(results)
-    assert {"raw", "default", *bench.PEERS, *bench.BOUNDS} <= set(per)
-    case = bench_cases["keraal"]["test"][0]
-    for label, (name, params) in {"raw": ("none", {}), "default": bench.DEFAULT, "holt": ("holt", {})}.items():
-        whole = bench.score([case], name, params)["rmse_deg"]
+def test_keraal_channels_breaks_the_scored_rmse_down_per_channel(bench_ctx):
+    results = {("keraal", f): {"params": {}} for f in (*PEERS, *BOUNDS)}
+    per = keraal_channels(bench_ctx, results)
+    assert {"raw", "default", *PEERS, *BOUNDS} <= set(per)
+    case = bench_ctx.cases["keraal"]["test"][0]
+    for label, (name, params) in {"raw": ("none", {}), "default": DEFAULT, "holt": ("holt", {})}.items():
+        whole = score(bench_ctx, [case], name, params)["rmse_deg"]
         assert np.mean(list(per[label].values())) == pytest.approx(whole, rel=1e-12)
     assert per["default"] != per["raw"]
 
 
-def test_dhp19_cases_score_only_defined_angles(bench_cases):
-    case = bench_cases["dhp19"]["test"][0]
+def test_dhp19_cases_score_only_defined_angles(bench_ctx):
+    case = bench_ctx.cases["dhp19"]["test"][0]
     gamma = case.raw.channels.index("right.gamma")  # the right forearm hangs down throughout S1_1_3
     assert gamma not in case.channels
     assert np.isnan(case.truth[:, gamma]).all()
@@ -89,7 +87,7 @@ def test_dhp19_cases_score_only_defined_angles(bench_cases):
     assert left_gamma in case.channels and 0.4 < np.isfinite(case.truth[:, left_gamma]).mean() < 0.6
 
 
-def test_lags_count_only_where_the_raw_correlates_with_the_reference(monkeypatch):
+def test_lags_count_only_where_the_raw_correlates_with_the_reference():
     """A channel whose reference barely moves under the noise has no measurable lag: it is left out of the lag
     columns and the penalty, and a case set with no measurable channel has no penalty at all."""
     from telearm.angles import AngleSequence
@@ -101,22 +99,23 @@ def test_lags_count_only_where_the_raw_correlates_with_the_reference(monkeypatch
     truth = np.stack([moving, still], axis=1)
     raw = truth + rng.normal(0.0, 3.0, truth.shape)
     seq = AngleSequence(t, raw, np.ones_like(raw), ("right.alpha", "right.beta"))
-    both = bench.Case("two", seq, truth, (0, 1), np.ones(len(t), bool), 30.0)
-    still_only = bench.Case("still", seq, truth, (1,), np.ones(len(t), bool), 30.0)
-    lags = bench._raw_lags(both)
+    ctx = BenchContext()
+    both = Case("two", seq, truth, (0, 1), np.ones(len(t), bool), 30.0)
+    still_only = Case("still", seq, truth, (1,), np.ones(len(t), bool), 30.0)
+    lags = raw_lags(ctx, both)
     assert np.isfinite(lags[0]) and abs(lags[0]) < 1.0
     assert np.isnan(lags[1])
-    res = bench.score([both], "one-euro", {})
-    alone = bench.score([bench.Case("one", seq, truth, (0,), np.ones(len(t), bool), 30.0)], "one-euro", {})
+    res = score(ctx, [both], "one-euro", {})
+    alone = score(ctx, [Case("one", seq, truth, (0,), np.ones(len(t), bool), 30.0)], "one-euro", {})
     assert res["added_lag_frames"] == pytest.approx(alone["added_lag_frames"])  # the still channel is left out
     assert res["rmse_deg"] != pytest.approx(alone["rmse_deg"])  # but it is scored for RMSE
-    quiet = bench.score([still_only], "one-euro", {})
+    quiet = score(ctx, [still_only], "one-euro", {})
     assert np.isnan(quiet["lag_frames"]) and quiet["abs_added_lag_frames"] == 0.0
     assert quiet["objective"] == pytest.approx(quiet["rmse_deg"])
 
     # An id reused by a later case does not hand it the earlier case's lags.
-    bench._RAW_LAG[id(both)] = (still_only, np.array([np.nan, np.nan]))
-    assert np.isfinite(bench._raw_lags(both)[0])
+    ctx.raw_lag_cache[id(both)] = (still_only, np.array([np.nan, np.nan]))
+    assert np.isfinite(raw_lags(ctx, both)[0])
 
 
 def test_an_output_without_a_lag_where_the_raw_has_one_scores_worst(monkeypatch):
@@ -125,7 +124,7 @@ def test_an_output_without_a_lag_where_the_raw_has_one_scores_worst(monkeypatch)
     t = np.arange(300) / 30.0
     truth = (60.0 + 40.0 * np.sin(2 * np.pi * 0.4 * t))[:, None]
     seq = AngleSequence(t, truth + 1.0, np.ones_like(truth), ("right.alpha",))
-    case = bench.Case("flat", seq, truth, (0,), np.ones(len(t), bool), 30.0)
-    monkeypatch.setattr(bench, "_filtered", lambda c, name, params: np.full_like(truth, 90.0))
-    res = bench.score([case], "none", {})
+    case = Case("flat", seq, truth, (0,), np.ones(len(t), bool), 30.0)
+    monkeypatch.setattr(scoring, "filtered", lambda ctx, c, name, params: np.full_like(truth, 90.0))
+    res = score(BenchContext(), [case], "none", {})
     assert res["abs_added_lag_frames"] == np.inf and res["objective"] == np.inf
