@@ -6,15 +6,15 @@ girdle, "Right Arm" on the upper arm, "Right Forearm" on the forearm, "Right Han
 has a full pose (position and orientation), so the joint between two neighbouring targets is found where it
 is, functionally: the point fixed in both targets' frames over the whole recording (SCoRE, Ehrig et al.,
 J. Biomech. 39, 2006: least squares over ``R_a c_a + t_a = R_b c_b + t_b``, one ``c`` per target). Shoulder
-= shoulder-girdle target x upper-arm target, elbow = upper arm x forearm, wrist = forearm x hand. On the CTK
-sample the two targets agree on each centre to 2-15 mm RMS (``functional_centre``'s residual), and the
-segments come out 0.25-0.28 m long, like the Kinect's 0.23-0.25 m. Chest and hips targets stand for
+= shoulder-girdle target x upper-arm target, elbow = upper arm x forearm, wrist = forearm x hand. How well
+the two targets agree on each centre is ``functional_centre``'s residual, reported with the truth, so a bad
+fit shows. Chest and hips targets stand for
 SpineShoulder and SpineBase, so the VA's torso compensation works as on the Kinect (the hip centres are not
 used: the subject sits, and the thigh targets move too little to fix them).
 
-``vicon_arm_skeleton`` keeps the older stand-ins, which need no orientations: directions from target to
-target, elbow = shoulder + 2 (arm - shoulder), wrist = elbow + (hand - forearm). They are biased by the
-targets' offsets from the bones (median 25-35 degrees between their segment directions and the Kinect's).
+``vicon_arm_skeleton`` builds stand-ins that need no orientations: directions from target to target, elbow
+= shoulder + 2 (arm - shoulder), wrist = elbow + (hand - forearm). They carry the targets' offsets from the
+bones, which is why the truth uses the functional centres.
 
 Only defined angles are scored: a paper angle is measured on a 2-D projection of its segment, and where that
 projection is short (Gamma with the forearm hanging down, Beta with the arm pointing forward) the angle is
@@ -138,7 +138,8 @@ def _skeleton(
 
 
 def vicon_arm_skeleton(vicon: SkeletonSequence) -> SkeletonSequence:
-    """The older stand-ins: elbows and wrists placed from target-to-target directions (module doc)."""
+    """Stand-ins that need no target orientations: elbows and wrists placed from target-to-target directions
+    (module doc)."""
     target = _targets(vicon)
     joints = {}
     for side in ("Right", "Left"):

@@ -97,10 +97,10 @@ class PaperVectorizer(Vectorizer):
     confidence above 0, which the pipeline reads as "valid", and stops where ``sigma / L_proj`` stops being a
     small angle for Kinect-sized joint noise (1-3 cm): below it the angle is close to random, and a smaller
     weight would only make the filters' covariance (and their recovery time) grow without bound.
-    Off by default, and not only to keep the paper's VA: tuned and scored by ``bench/filters.py --vectorizer
-    paper-geo``, it lowers the TEST RMSE of the ``kalman`` and ``telearm`` filters on the Fig. 6 sweep but not
-    on DHP19, KERAAL or MSR. On real arm motion a short projection also makes the true angle move faster
-    (the same ``1 / L_proj``), so a smaller weight with an unchanged process noise mostly adds lag there.
+    Off by default, and not only to keep the paper's VA: on real arm motion a short projection also makes
+    the true angle move faster (the same ``1 / L_proj``), so a smaller weight with an unchanged process noise
+    mostly adds lag exactly where the angle moves most. ``bench/filters.py --vectorizer paper-geo`` scores
+    filters on this input (docs/filters.md).
     """
 
     compensate_rotation: bool = True
