@@ -57,7 +57,7 @@ def peers(ctx: BenchContext, results: dict[tuple[str, str], dict[str, Any]]) -> 
     ours_f = make_filter("one-euro", **p)
     ours = ours_f.run(seq).values
     try:
-        from OneEuroFilter import OneEuroFilter as PyPIOneEuro
+        from OneEuroFilter import OneEuroFilter as PyPIOneEuro  # type: ignore[import-untyped]
 
         prm = {"mincutoff": p.get("min_cutoff", 1.0), "beta": p.get("beta", 0.0),
                "dcutoff": p.get("d_cutoff", 1.0)}  # fmt: skip
@@ -80,7 +80,7 @@ def peers(ctx: BenchContext, results: dict[tuple[str, str], dict[str, Any]]) -> 
     kf = make_filter("kalman", **kp)
     ours_k = kf.run(seq).values
     try:
-        from filterpy.kalman import KalmanFilter as FPKalman
+        from filterpy.kalman import KalmanFilter as FPKalman  # type: ignore[import-untyped]
 
         from telearm.filters.kalman import transition
 

@@ -91,7 +91,7 @@ def perturb(space: dict[str, Dimension], p: dict[str, Any], rng: np.random.Gener
     integers +- 2, choices kept; clipped to the stated range."""
     out = dict(p)
     for k, (kind, lo, hi) in space.items():
-        v = p.get(k)
+        v: Any = p.get(k)
         if v is None and kind not in ("choice", "opt_lin"):
             v = sample_space({k: space[k]}, rng)[k]
         if kind == "log":
@@ -141,6 +141,7 @@ def tune(ctx: BenchContext, dataset: str, name: str, budget: int) -> dict[str, A
 
     def evaluate(p: dict[str, Any]) -> Sample:
         p = meaningful(name, p)
+        m: dict[str, Any]
         try:
             m = score(ctx, ctx.cases[dataset]["train"], name, p)
         except ValueError as e:  # a point outside a filter's valid range: count it, report it
