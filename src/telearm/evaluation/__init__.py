@@ -3,5 +3,6 @@
 One job per module: ``operator`` (synthetic skeleton from angles), ``scenarios`` (Fig. 5, Fig. 6),
 ``noise`` (Kinect v1 model), ``metrics`` (every number, docs/metrics.md), ``groundtruth`` (KERAAL, DHP19,
 recordings without truth), ``runner`` (filter x scenario -> metrics), ``calibrate`` (paper noise and LKF),
-``report`` (HTML + figures), ``commands`` (CLI).
+``smoothing`` (the joint stage for evaluation), ``tables`` (plain-text tables), ``report`` (HTML + figures).
+The ``telearm eval`` and ``telearm report`` commands are in ``telearm.cli.evaluate``.
 """
