@@ -80,7 +80,17 @@ from pathlib import Path
 from filterbench.context import SHARED_DATA, BenchContext
 from filterbench.data import build_data, fig6_cases
 from filterbench.peers import cost_only
-from filterbench.report import BENCH_DOC, COST_DOC, ROOT, cost_lines, cost_markdown, markdown, payload, table_lines
+from filterbench.report import (
+    BENCH_DOC,
+    COST_DOC,
+    ROOT,
+    code_revision,
+    cost_lines,
+    cost_markdown,
+    markdown,
+    payload,
+    table_lines,
+)
 from filterbench.run import run
 from telearm.cli.options import parse_params
 from telearm.errors import TelearmError
@@ -130,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         params = parse_params(args.vectorizer_param, "--vectorizer-param")
     except TelearmError as e:
         raise SystemExit(str(e)) from None
+    revision = code_revision()  # the code that runs, even if the tree changes before the run ends
     if args.cost:
         raw = fig6_cases(BenchContext(), SPLITS["test"][:1])[0].raw  # the paper VA, as live runs by default
         costs = cost_only(raw, args.cost)
@@ -137,7 +148,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.json:
             args.json.write_text(json.dumps({"us_per_step_defaults": costs}, indent=1))
         if args.write_docs is not None:
-            _write(Path(args.write_docs or COST_DOC), cost_markdown(costs, _command(args)))
+            _write(Path(args.write_docs or COST_DOC), cost_markdown(costs, _command(args), revision))
         return 0
     ctx = BenchContext(vectorizer=args.vectorizer, vectorizer_params=params, data_dir=args.data)
     t0 = time.perf_counter()
@@ -150,7 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         args.json.write_text(json.dumps(payload(ctx, res), indent=1, default=str))
     if args.write_docs is not None:
-        _write(Path(args.write_docs or BENCH_DOC), markdown(ctx, res, _command(args), seconds))
+        _write(Path(args.write_docs or BENCH_DOC), markdown(ctx, res, _command(args), seconds, revision))
     return 0
 
 
