@@ -5,8 +5,9 @@
     .venv/bin/python bench/filters.py --cost 3     # only the per-step cost of each filter, 3 runs
 
 ``--write-docs`` writes the tables as Markdown to docs/generated/filters-bench.md (with ``--cost``,
-docs/generated/filters-cost.md), the page the docs link to for every measured figure. The code is the
-package ``bench/filterbench/`` (one module per job); this script is its command line.
+docs/generated/filters-cost.md), the page the docs link to for every measured figure. ``--data DIR`` reads
+the real recordings from DIR instead of ../shared/data beside the project. The code is the package
+``bench/filterbench/`` (one module per job); this script is its command line.
 
 Protocol (the numbers printed are only what this script measured in this run):
 
