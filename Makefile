@@ -7,8 +7,8 @@ TEST_STAMP := $(VENV)/.test-installed-stamp
 
 .PHONY: demo test lint pytest firmware-test system-deps bench clean
 
-# The demo needs only the core; the tests also need the linters, the peer filters, MediaPipe, OpenNI's bindings
-# and the URDF loader.
+# The demo needs only the core; the tests also need the linters, the peer filters, MediaPipe, OpenNI's bindings,
+# the URDF loader and the network stations' Zenoh and cryptography.
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
@@ -16,7 +16,7 @@ $(STAMP): pyproject.toml
 	touch $@
 
 $(TEST_STAMP): $(STAMP)
-	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,urdf]'
+	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,urdf,net]'
 	touch $@
 
 demo: $(STAMP)

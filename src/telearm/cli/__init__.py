@@ -1,8 +1,8 @@
 """The ``telearm`` command: the parser, and ``main``, which turns a user's error into one line and exit 2.
 
 One module per command family registers its subcommands: ``live`` (demo, run), ``batch`` (angles),
-``session`` (record, replay, convert), ``evaluate`` (eval, report) and ``calibrate``.
-Stages never import this package.
+``session`` (record, replay, convert), ``evaluate`` (eval, report), ``calibrate`` and ``stations``
+(keys, robot, operator: the two network stations). Stages never import this package.
 """
 
 from __future__ import annotations
@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from telearm.cli import batch, calibrate, evaluate, live, session
+from telearm.cli import batch, calibrate, evaluate, live, session, stations
 from telearm.cli.live import DEMO_RECORDING
 from telearm.errors import TelearmError
 
@@ -27,6 +27,7 @@ def make_parser() -> argparse.ArgumentParser:
     evaluate.register(sub)
     session.register(sub)
     calibrate.register(sub)
+    stations.register(sub)
     return parser
 
 

@@ -11,8 +11,8 @@ Its loop runs on the robot's monotonic clock, once per received frame and at lea
 * ``hold_after_s`` without a frame: every servo holds its last command (the operator is gone or the link
   is down); ``rest_after_s`` (the robot file's) after the last confident frame: the servos ease to rest;
 * while holding or resting it repeats the command line every ``keepalive_s``, which keeps the controller's
-  command watchdog (switched on at start with ``watchdog_ms``) fed while this process lives; if the process
-  dies, the controller's watchdog detaches or holds the servos by itself;
+  command watchdog (switched on with the first move line, ``watchdog_ms``) fed while this process lives; if
+  the process dies, the controller's watchdog detaches or holds the servos by itself;
 * a few times a second it publishes a :class:`~telearm.net.messages.RobotState` for the operator.
 """
 
@@ -32,7 +32,7 @@ from telearm.net.gate import FrameGate
 from telearm.net.messages import ArmFrame, MessageError, RobotState, decode_arm, encode_state, new_id
 from telearm.net.transport import arm_key, best_effort_publisher, state_key
 from telearm.pipeline import HOLDING, RESTING, TRACKING, Safety
-from telearm.protocols import make_encoder
+from telearm.protocols import make_protocol
 from telearm.servo import Robot, ServoMap
 
 WAITING = "waiting"
@@ -52,12 +52,16 @@ class StationTiming:
     tick_s: float = 0.01  # the loop wakes at least this often
     keepalive_s: float = 0.1  # repeat the held or rest command this often (feeds the command watchdog)
     state_every_s: float = 0.05  # publish the robot state this often
-    watchdog_ms: int = 300  # the controller's command watchdog, switched on at start (0: leave it off)
+    watchdog_ms: int = 300  # the controller's command watchdog, set with the first move (0: leave it off)
 
 
-def watchdog_line(protocol: str, millis: int, checksum: bool) -> bytes | None:
+def watchdog_line(protocol: Any, millis: int, checksum: bool) -> bytes | None:
     """The line that switches the controller's command watchdog on, where the protocol has one."""
-    if protocol != "telearm-ascii":
+    command = getattr(protocol, "watchdog_command", None)
+    if command is not None:
+        line: bytes | None = command(millis)
+        return line
+    if protocol.name != "telearm-ascii":
         return None
     from telearm.protocols.telearm_ascii import encode_watchdog
 
@@ -88,7 +92,7 @@ class RobotStation:
         self.map = ServoMap(robot, robot.channels)
         self.channels = robot.channels
         self.safety = Safety(self.map, robot.rest_after_s, robot.rest_speed)
-        self._encode = make_encoder(robot.protocol)
+        self.protocol = make_protocol(robot.protocol)
         self._columns: dict[tuple[str, ...], np.ndarray] = {}
         self._lock = threading.Lock()
         self._wake = threading.Event()
@@ -103,6 +107,7 @@ class RobotStation:
         self._last_line = b""
         self._last_write = -np.inf
         self._state_seq = 0
+        self._watchdog_pending = self.timing.watchdog_ms > 0
         self._session = session
         self._sub = session.declare_subscriber(arm_key(name), self._on_sample)
         self._pub = best_effort_publisher(session, state_key(name))
@@ -138,9 +143,6 @@ class RobotStation:
     def run(self, stop: threading.Event, max_s: float | None = None) -> None:
         """Drive the link until ``stop`` is set (or ``max_s`` passes); always ends with the rest pose."""
         t = self.timing
-        line = watchdog_line(self.robot.protocol, t.watchdog_ms, self.robot.checksum) if t.watchdog_ms else None
-        if line is not None:
-            self._write(line, "watchdog")
         end = None if max_s is None else time.monotonic() + max_s
         next_state = 0.0
         try:
@@ -205,11 +207,15 @@ class RobotStation:
         commands = [c for c, s in zip(self.map.commands(targets, speeds), send, strict=True) if s]
         if not commands:
             return
-        data = self._encode(commands, self.robot.checksum)
+        data = self.protocol.encode(commands, self.robot.checksum)
         if frame is None and data == self._last_line and now - self._last_write < self.timing.keepalive_s:
             return
-        self._write(data, why, frame, targets)
         self._last_line, self._last_write = data, now
+        if self._watchdog_pending:  # switched on with the first move, so it never fires before there is one
+            self._watchdog_pending = False
+            line = watchdog_line(self.protocol, self.timing.watchdog_ms, self.robot.checksum)
+            data = (line or b"") + data
+        self._write(data, why, frame, targets)
 
     def _write(self, data: bytes, why: str, frame: ArmFrame | None = None, targets: Any = None) -> None:
         try:
@@ -284,6 +290,6 @@ class RobotStation:
             self._sub.undeclare()
         if np.any(np.isfinite(self.safety.last_target)):
             rest = self.safety.rest_commands()
-            self._write(self._encode(rest, self.robot.checksum), "shutdown")
+            self._write(self.protocol.encode(rest, self.robot.checksum), "shutdown")
             self._mode = RESTING
         self._publish_state()

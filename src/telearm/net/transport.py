@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from telearm.errors import ExtraMissingError, TelearmError
 from telearm.net.keys import station_files
 
 #: Port the robot station listens on by default (Zenoh's own default port).
@@ -27,15 +28,15 @@ ENDPOINT_OPTIONS = "mixed_rel=1"
 HINT = "the network stations need the [net] extra: pip install 'telearm[net]'"
 
 
-class NetSetupError(ValueError):
-    """A station that cannot be set up: missing keys, a bad endpoint, the extra not installed."""
+class NetSetupError(TelearmError, ValueError):
+    """A station that cannot be set up: missing keys, a bad endpoint, a session that cannot open."""
 
 
 def _zenoh() -> Any:
     try:
         import zenoh
     except ImportError:
-        raise NetSetupError(HINT) from None
+        raise ExtraMissingError(HINT) from None
     return zenoh
 
 
