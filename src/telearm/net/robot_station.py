@@ -293,3 +293,9 @@ class RobotStation:
             self._write(self.protocol.encode(rest, self.robot.checksum), "shutdown")
             self._mode = RESTING
         self._publish_state()
+        with self._lock:
+            refused = dict(self.gate.refused)
+        self._event(
+            "summary", frames_used=self.frames_used, superseded=self.superseded, refused=refused,
+            takeovers=self.gate.takeovers, clamped=self.safety.counters.clamped, lines=self.lines_written,
+        )  # fmt: skip

@@ -1,0 +1,63 @@
+"""A hostile sender for the security tests, run as its own process: ``attacker.py MODE KEYS PORT OUT``.
+
+MODE ``nocert``: TLS that trusts the robot's CA but presents no certificate, then publishes well-formed
+arm frames; ``capture``: with valid credentials, records every arm frame on the network into OUT, until
+killed; ``replay``: with valid credentials, publishes the frames in OUT again, in order, then reversed.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import zenoh
+
+from telearm.net.messages import ArmFrame, encode_arm, new_id
+from telearm.net.transport import NetConfig, arm_key, best_effort_publisher, endpoint, zenoh_config
+
+CHANNELS = tuple(f"{arm}.{a}" for arm in ("right", "left") for a in ("alpha", "beta", "gamma", "delta"))
+
+
+def main() -> None:
+    mode, keys, port, out = sys.argv[1], Path(sys.argv[2]), int(sys.argv[3]), Path(sys.argv[4])
+    cfg = zenoh_config(NetConfig("operator", keys, connect=(f"127.0.0.1:{port}",)))
+    if mode == "nocert":
+        for k in ("listen_private_key", "listen_certificate", "connect_private_key", "connect_certificate"):
+            cfg.insert_json5(f"transport/link/tls/{k}", "null")
+        cfg.insert_json5("transport/link/tls/enable_mtls", "false")
+        cfg.insert_json5("connect/endpoints", json.dumps([endpoint(f"127.0.0.1:{port}")]))
+    session = zenoh.open(cfg)
+    key = arm_key("robot")
+    if mode == "capture":
+        with out.open("a") as fh:
+            session.declare_subscriber(key, lambda s: (fh.write(s.payload.to_bytes().hex() + "\n"), fh.flush()))
+            print("capturing", flush=True)
+            while True:
+                time.sleep(0.1)
+    pub = best_effort_publisher(session, key)
+    time.sleep(1.0)
+    if mode == "nocert":
+        # It cannot hear the robot's boot id, so it tries every way a frame could be addressed.
+        sid = new_id()
+        for seq in range(60):
+            values = np.full(len(CHANNELS), 10.0 + seq)
+            for robot in ("", new_id()):
+                frame = ArmFrame(sid, robot, seq, time.time_ns(), seq / 30, CHANNELS, values, np.ones(len(CHANNELS)))
+                pub.put(encode_arm(frame))
+            time.sleep(1 / 30)
+        print(f"sent 120 frames, peers {len(list(session.info.peers_zid()))}", flush=True)
+    elif mode == "replay":
+        frames = [bytes.fromhex(line) for line in out.read_text().split()]
+        for data in [*frames, *reversed(frames)]:
+            pub.put(data)
+            time.sleep(0.005)
+        print(f"replayed {2 * len(frames)} frames, peers {len(list(session.info.peers_zid()))}", flush=True)
+    time.sleep(0.5)
+    session.close()
+
+
+if __name__ == "__main__":
+    main()
