@@ -45,7 +45,9 @@ def main() -> None:
         for seq in range(60):
             values = np.full(len(CHANNELS), 10.0 + seq)
             for robot in ("", new_id()):
-                frame = ArmFrame(sid, robot, seq, time.time_ns(), seq / 30, CHANNELS, values, np.ones(len(CHANNELS)))
+                frame = ArmFrame(
+                    sid, robot, seq, time.time_ns(), seq / 30, CHANNELS, values, np.ones(len(CHANNELS))
+                )
                 pub.put(encode_arm(frame))
             time.sleep(1 / 30)
         print(f"sent 120 frames, peers {len(list(session.info.peers_zid()))}", flush=True)

@@ -10,12 +10,11 @@ import pytest
 pytest.importorskip("zenoh", reason="the network stations need the [net] extra (eclipse-zenoh)")
 pytest.importorskip("cryptography", reason="the network stations need the [net] extra (cryptography)")
 
-from telearm.net.keys import make_keys  # noqa: E402
-from telearm.net.rig import StationRig  # noqa: E402
-from telearm.servo import Robot, load_robot  # noqa: E402
+from telearm.net.keys import make_keys
+from telearm.net.rig import StationRig
+from telearm.servo import Robot, load_robot
 
 ROOT = Path(__file__).resolve().parents[2]
-RECORDING = ROOT / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
 
 
 @pytest.fixture(scope="session")

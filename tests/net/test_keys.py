@@ -10,13 +10,13 @@ import pytest
 
 pytest.importorskip("cryptography", reason="the [net] extra brings cryptography")
 
-from cryptography import x509  # noqa: E402
-from cryptography.exceptions import InvalidSignature  # noqa: E402
-from cryptography.hazmat.primitives.asymmetric import ec  # noqa: E402
-from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID  # noqa: E402
+from cryptography import x509
+from cryptography.exceptions import InvalidSignature
+from cryptography.hazmat.primitives.asymmetric import ec
+from cryptography.x509.oid import ExtendedKeyUsageOID, NameOID
 
-from telearm.cli import main  # noqa: E402
-from telearm.net.keys import make_keys, make_station, station_files  # noqa: E402
+from telearm.cli import main
+from telearm.net.keys import make_keys, make_station, station_files
 
 
 def _cert(path: Path) -> x509.Certificate:
@@ -56,7 +56,9 @@ def test_a_station_certificate_needs_a_ca(tmp_path: Path) -> None:
         make_station(tmp_path, "router")
 
 
-def test_the_command_refuses_to_replace_a_ca_unless_forced(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_the_command_refuses_to_replace_a_ca_unless_forced(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     assert main(["keys", "--out", str(tmp_path)]) == 0
     first = (tmp_path / "ca.pem").read_bytes()
     assert main(["keys", "--out", str(tmp_path)]) == 2
@@ -64,5 +66,6 @@ def test_the_command_refuses_to_replace_a_ca_unless_forced(tmp_path: Path, capsy
     assert main(["keys", "--out", str(tmp_path), "--role", "robot", "--robot-host", "robot.lan"]) == 0
     assert (tmp_path / "ca.pem").read_bytes() == first  # a new robot certificate, same CA
     assert isinstance(
-        x509.load_pem_x509_certificate((tmp_path / "robot.pem").read_bytes()).public_key(), ec.EllipticCurvePublicKey
+        x509.load_pem_x509_certificate((tmp_path / "robot.pem").read_bytes()).public_key(),
+        ec.EllipticCurvePublicKey,
     )

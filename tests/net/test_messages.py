@@ -119,7 +119,9 @@ def test_bad_arm_frames_are_refused_with_their_reason(reason: str, data: bytes) 
 def test_what_the_encoder_writes_validates_against_the_schema_files() -> None:
     _validator("arm-frame-v1.json").validate(json.loads(encode_arm(_frame())))
     _validator("arm-frame-v1.json").validate(json.loads(encode_arm(_frame(robot=""))))
-    state = RobotState(robot=new_id(), seq=1, sent_ns=2, servo_ids=(1,), targets=(float("nan"),), servo_states=("idle",))
+    state = RobotState(
+        robot=new_id(), seq=1, sent_ns=2, servo_ids=(1,), targets=(float("nan"),), servo_states=("idle",)
+    )
     _validator("robot-state-v1.json").validate(json.loads(encode_state(state)))
 
 

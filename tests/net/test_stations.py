@@ -12,10 +12,12 @@ from typing import Any
 
 import pytest
 
-from conftest import RECORDING
 from telearm.net.fault_proxy import FaultProxy, Faults
 from telearm.net.rig import StationRig, outside_limits, read_trace, recording_controller, wait_until
 from telearm.servo import Robot
+
+RECORDING = Path(__file__).resolve().parents[2] / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
+
 
 def _modes(rig: StationRig) -> list[str]:
     return [e["mode"] for e in rig.robot_events("mode")]
