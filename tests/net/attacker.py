@@ -1,8 +1,9 @@
-"""A hostile sender for the security tests, run as its own process: ``attacker.py MODE KEYS PORT OUT``.
+"""A hostile sender for the security tests, run as its own process: ``attacker.py MODE KEYS PORT OUT [SPY]``.
 
 MODE ``nocert``: TLS that trusts the robot's CA but presents no certificate, then publishes well-formed
-arm frames; ``capture``: with valid credentials, records every arm frame on the network into OUT, until
-killed; ``replay``: with valid credentials, publishes the frames in OUT again, in order, then reversed.
+arm frames to the robot at PORT; ``capture``: a peer with valid credentials that listens on SPY (the
+operator connects to it too) and records every arm frame it gets into OUT, until killed; ``replay``: with
+valid credentials, publishes the frames in OUT to the robot again, in order, then reversed.
 """
 
 from __future__ import annotations
@@ -23,7 +24,8 @@ CHANNELS = tuple(f"{arm}.{a}" for arm in ("right", "left") for a in ("alpha", "b
 
 def main() -> None:
     mode, keys, port, out = sys.argv[1], Path(sys.argv[2]), int(sys.argv[3]), Path(sys.argv[4])
-    cfg = zenoh_config(NetConfig("operator", keys, connect=(f"127.0.0.1:{port}",)))
+    listen = (f"127.0.0.1:{sys.argv[5]}",) if len(sys.argv) > 5 else ()
+    cfg = zenoh_config(NetConfig("operator", keys, listen=listen, connect=(f"127.0.0.1:{port}",)))
     if mode == "nocert":
         for k in ("listen_private_key", "listen_certificate", "connect_private_key", "connect_certificate"):
             cfg.insert_json5(f"transport/link/tls/{k}", "null")

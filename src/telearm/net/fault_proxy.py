@@ -4,6 +4,8 @@ The stations speak QUIC (UDP), so putting this proxy between them injects real p
 encrypted transport without touching it: the operator connects to the proxy's port, the proxy forwards to
 the robot's port. It only ever binds and forwards to loopback addresses. Faults are drawn from a seeded
 random generator so a run can be repeated; ``partition(seconds)`` drops everything for that long.
+With ``record=True`` it keeps every datagram it forwarded towards the target, and ``replay()`` sends them
+all again on the same path: what an attacker on the wire can do with captured traffic.
 """
 
 from __future__ import annotations
@@ -47,7 +49,12 @@ class FaultProxy:
     """Forwards UDP between clients of ``listen_port`` and ``target``; start() runs it on a thread."""
 
     def __init__(
-        self, target_port: int, faults: Faults | None = None, host: str = "127.0.0.1", seed: int = 1
+        self,
+        target_port: int,
+        faults: Faults | None = None,
+        host: str = "127.0.0.1",
+        seed: int = 1,
+        record: bool = False,
     ) -> None:
         self.host = _loopback(host)
         self.target = (host, target_port)
@@ -61,6 +68,8 @@ class FaultProxy:
         self._clients: dict[socket.socket, tuple[str, int]] = {}
         self._queue: list[tuple[float, int, socket.socket, tuple[str, int], bytes]] = []
         self._n = 0
+        self.record = record
+        self.recorded: list[tuple[socket.socket, bytes]] = []
         self._partition_until = 0.0
         self._lock = threading.Lock()
         self._stop = threading.Event()
@@ -74,6 +83,15 @@ class FaultProxy:
         """Drop every datagram, both ways, for ``seconds`` from now."""
         with self._lock:
             self._partition_until = time.monotonic() + seconds
+
+    def replay(self) -> int:
+        """Send every recorded datagram to the target again, in order; how many were sent."""
+        with self._lock:
+            captured = list(self.recorded)
+        for back, data in captured:
+            back.sendto(data, self.target)
+            time.sleep(0.0005)
+        return len(captured)
 
     def set_faults(self, faults: Faults) -> None:
         with self._lock:
@@ -132,6 +150,9 @@ class FaultProxy:
                         back.bind((self.host, 0))
                         self._backs[addr] = back
                         self._clients[back] = addr
+                    if self.record:
+                        with self._lock:
+                            self.recorded.append((back, data))
                     self._schedule(now, back, self.target, data)
                 else:
                     self._schedule(now, self._front, self._clients[sock], data)

@@ -61,7 +61,8 @@ class RecordingController(EmulatedController):
 def recording_controller(**kwargs: Any) -> Iterator[tuple[str, RecordingController]]:
     """A :class:`RecordingController` on a fresh pty; yields (serial port path, controller)."""
     master, slave, path = open_pty_pair()
-    ctl = RecordingController(master, **kwargs).start()
+    ctl = RecordingController(master, **kwargs)
+    ctl.start()
     try:
         yield path, ctl
     finally:
