@@ -7,13 +7,14 @@ command outside the robot file's limits reached it.
 from __future__ import annotations
 
 import signal
+import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 
 from telearm.net.fault_proxy import FaultProxy, Faults
-from telearm.net.rig import StationRig, outside_limits, read_trace, recording_controller, wait_until
+from telearm.net.rig import Cable, StationRig, outside_limits, read_trace, recording_controller, wait_until
 from telearm.servo import Robot
 
 RECORDING = Path(__file__).resolve().parents[2] / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
@@ -142,12 +143,47 @@ def test_a_killed_robot_station_leaves_the_controller_to_detach_by_itself(
         op, _ = rig.start_operator(rig.robot_port, RECORDING)
         _wait_for_session(rig, robot_out)
         assert wait_until(lambda: len(ctl.moves) > 8 * 30, 20)
+        killed_at = time.monotonic()
         robot.send_signal(signal.SIGKILL)  # no rest line, no goodbye
         robot.wait(timeout=10)
-        assert wait_until(lambda: bool(ctl.timeout_at), 5), "the controller's watchdog never fired"
+        fired = lambda: [t for t in ctl.timeout_at if t > killed_at]  # noqa: E731
+        assert wait_until(lambda: bool(fired()), 5), "the controller's watchdog never fired"
         snapshot = ctl.snapshot()
         op.terminate()
         op.wait(timeout=20)
     assert not any(ch.attached for ch in snapshot.values())  # every servo let go
-    assert ctl.timeout_at[0] > ctl.moves[-1].mono
+    assert fired()[0] > ctl.moves[-1].mono
     assert outside_limits(narrow_robot, ctl.moves) == []
+
+
+def test_an_unplugged_serial_cable_holds_and_the_replugged_controller_gets_the_rest_pose_first(
+    rig: StationRig, narrow_robot: Robot
+) -> None:
+    cable = Cable(rig.folder / "ttyUSB-robot", timeout_action="detach")
+    first = cable.plug()
+    try:
+        robot, robot_out = rig.start_robot(str(cable.path))
+        assert rig.wait_robot_ready(robot_out), robot_out.read_text()
+        op, op_out = rig.start_operator(rig.robot_port, RECORDING, "--loop", "2")
+        _wait_for_session(rig, robot_out)
+        assert wait_until(lambda: len(first.moves) > 8 * 20, 20)
+        cable.unplug()
+        assert wait_until(lambda: any(e["state"] == "lost" for e in rig.robot_events("link")), 10)
+        wait_until(lambda: False, 1.0)
+        second = cable.plug()
+        assert wait_until(
+            lambda: any(e["state"] == "connected" and e["previous"] == "lost" for e in rig.robot_events("link")),
+            10,
+        ), robot_out.read_text()
+        assert wait_until(lambda: len(second.moves) > 8 * 20, 20)  # following the operator again
+        assert op.wait(timeout=60) == 0, op_out.read_text()
+        robot.send_signal(signal.SIGTERM)
+        assert robot.wait(timeout=20) == 0, robot_out.read_text()
+    finally:
+        cable.unplug()
+    rest = {s.id: s.rest for s in narrow_robot.servos}
+    first_line = second.moves[:8]
+    assert {m.servo_id for m in first_line} == set(rest) and all(m.angle == rest[m.servo_id] for m in first_line)
+    assert second.watchdog_set  # switched on again on the new connection
+    assert outside_limits(narrow_robot, first.moves + second.moves) == []
+    assert "serial link lost" in robot_out.read_text()

@@ -54,13 +54,13 @@ def _net_config(args: argparse.Namespace, role: str) -> Any:
 
 @contextlib.contextmanager
 def _stop_on_signals() -> Iterator[threading.Event]:
-    """An event set by SIGTERM or SIGINT, so the loop can rest the servos and close cleanly."""
+    """An event set by SIGTERM, SIGINT or SIGHUP, so the loop can rest the servos and close cleanly."""
     stop = threading.Event()
 
     def handler(signum: int, _frame: Any) -> None:
         stop.set()
 
-    old = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT)}
+    old = {s: signal.signal(s, handler) for s in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP)}
     try:
         yield stop
     finally:
@@ -84,20 +84,30 @@ def _trace_file(path: str | None) -> contextlib.AbstractContextManager[IO[str] |
 
 def cmd_robot(args: argparse.Namespace) -> int:
     from telearm.cli.options import robot_path
+    from telearm.errors import ParameterError
     from telearm.links.serial_link import SerialLink
-    from telearm.net.robot_station import RobotStation, StationTiming
+    from telearm.net.robot_station import RobotStation, StationTiming, rest_line
     from telearm.net.transport import open_session
     from telearm.protocols import make_protocol
     from telearm.servo import load_robot
 
     robot = load_robot(robot_path(args.robot))
-    timing = StationTiming(hold_after_s=args.hold_after, watchdog_ms=args.watchdog_ms)
+    timing = StationTiming(hold_after_s=args.hold_after)
+    protocol = make_protocol(robot.protocol)
+    least_ms = round(3 * timing.keepalive_s * 1000)
+    if args.watchdog_ms and args.watchdog_ms < least_ms:
+        raise ParameterError(f"--watchdog-ms must be at least {least_ms} (three keep-alive periods)")
     log = _logger(args.quiet)
     cfg = _net_config(args, "robot")
     with _stop_on_signals() as stop, _trace_file(args.trace) as trace:
         session = open_session(cfg)
         try:
-            with SerialLink(args.port, args.baud or robot.baud, protocol=make_protocol(robot.protocol)) as link:
+            link = SerialLink(
+                args.port, args.baud or robot.baud, protocol=protocol, checksum=robot.checksum,
+                handshake_s=args.handshake, watchdog_ms=args.watchdog_ms or None,
+                safe_state=lambda: rest_line(robot, protocol),
+            )  # fmt: skip
+            with link:
                 station = RobotStation(robot, link, session, args.name, timing, log, trace)
                 log(
                     f"robot {args.name}: {robot.name} on {args.port}, boot {station.boot[:8]}, listening "
@@ -230,7 +240,7 @@ def _net_options(p: argparse.ArgumentParser) -> None:
 
 def register(sub: Any) -> None:
     """Add ``keys``, ``robot`` and ``operator`` to the ``telearm`` command's subparsers."""
-    from telearm.cli.options import DEFAULT_ROBOT, add_filter_options, positive_baud
+    from telearm.cli.options import DEFAULT_ROBOT, add_filter_options, add_link_options, positive_baud
 
     p = sub.add_parser("keys", help="make a CA and the two stations' certificates for the network stations")
     p.add_argument("--out", default=DEFAULT_KEYS, help="folder to write (default: %(default)s)")
@@ -249,8 +259,8 @@ def register(sub: Any) -> None:
     p.add_argument("--port", required=True, help="serial port of the servo controller (any pyserial URL)")
     p.add_argument("--baud", type=positive_baud, default=None, help="baud rate (default: the robot file's)")
     p.add_argument("--hold-after", type=float, default=0.1, help="seconds without a frame before holding")
-    p.add_argument("--watchdog-ms", type=int, default=300,
-                   help="controller command watchdog set at start (0: off; default: %(default)s)")  # fmt: skip
+    add_link_options(p)
+    p.set_defaults(watchdog_ms=300)
     p.add_argument("--max-s", type=float, default=None, help="stop after this many seconds")
     p.set_defaults(func=cmd_robot)
 

@@ -71,6 +71,34 @@ def recording_controller(**kwargs: Any) -> Iterator[tuple[str, RecordingControll
         os.close(slave)
 
 
+class Cable:
+    """A recording controller behind a stable device name that can be unplugged and plugged in again."""
+
+    def __init__(self, path: Path, **controller: Any) -> None:
+        self.path = path
+        self.controller = controller
+        self.ctl: RecordingController | None = None
+        self._fds: tuple[int, int] | None = None
+
+    def plug(self) -> RecordingController:
+        master, slave, pts = open_pty_pair()
+        self._fds = (master, slave)
+        self.ctl = RecordingController(master, **self.controller)
+        self.ctl.start()
+        os.symlink(pts, self.path)
+        return self.ctl
+
+    def unplug(self) -> None:
+        """Like pulling the USB cable: the device name goes and the host's next read or write fails."""
+        if self.ctl is None or self._fds is None:
+            return
+        self.path.unlink()
+        self.ctl.stop()
+        for fd in self._fds:
+            os.close(fd)
+        self.ctl, self._fds = None, None
+
+
 def outside_limits(robot: Robot, moves: list[ReceivedMove]) -> list[ReceivedMove]:
     """Every received move that the robot file's limits forbid (0.1 degree wire resolution allowed)."""
     limits = {s.id: s.limits for s in robot.servos}

@@ -11,8 +11,10 @@ Its loop runs on the robot's monotonic clock, once per received frame and at lea
 * ``hold_after_s`` without a frame: every servo holds its last command (the operator is gone or the link
   is down); ``rest_after_s`` (the robot file's) after the last confident frame: the servos ease to rest;
 * while holding or resting it repeats the command line every ``keepalive_s``, which keeps the controller's
-  command watchdog (switched on with the first move line, ``watchdog_ms``) fed while this process lives; if
-  the process dies, the controller's watchdog detaches or holds the servos by itself;
+  command watchdog (the serial link switches it on at open) fed while this process lives; if the process
+  dies, the controller's watchdog detaches or holds the servos by itself;
+* the link paces frames to what the port carries (the newest wins, drops are counted), survives an
+  unplugged cable and resends the rest pose on reconnect; the station reports its state to the operator;
 * a few times a second it publishes a :class:`~telearm.net.messages.RobotState` for the operator.
 """
 
@@ -32,16 +34,22 @@ from telearm.net.gate import FrameGate
 from telearm.net.messages import ArmFrame, MessageError, RobotState, decode_arm, encode_state, new_id
 from telearm.net.transport import arm_key, best_effort_publisher, state_key
 from telearm.pipeline import HOLDING, RESTING, TRACKING, Safety
-from telearm.protocols import make_protocol
+from telearm.protocols import WireProtocol, make_protocol
 from telearm.servo import Robot, ServoMap
 
 WAITING = "waiting"
 
 
 class CommandLink(Protocol):
-    """What the station writes command lines to (a SerialLink)."""
+    """What the station writes command lines to (a SerialLink: paced, the newest frame wins)."""
 
-    def write(self, data: bytes) -> None: ...
+    def write_frame(self, data: bytes) -> None:
+        """Offer a frame; one the link cannot carry yet is replaced by the next and counted as dropped."""
+        ...
+
+    def finish(self, final: bytes, timeout: float = 2.0) -> bool:
+        """Send the final line (the rest pose) and switch the controller's watchdog off; False if it failed."""
+        ...
 
 
 @dataclass(frozen=True)
@@ -52,20 +60,13 @@ class StationTiming:
     tick_s: float = 0.01  # the loop wakes at least this often
     keepalive_s: float = 0.1  # repeat the held or rest command this often (feeds the command watchdog)
     state_every_s: float = 0.05  # publish the robot state this often
-    watchdog_ms: int = 300  # the controller's command watchdog, set with the first move (0: leave it off)
 
 
-def watchdog_line(protocol: Any, millis: int, checksum: bool) -> bytes | None:
-    """The line that switches the controller's command watchdog on, where the protocol has one."""
-    command = getattr(protocol, "watchdog_command", None)
-    if command is not None:
-        line: bytes | None = command(millis)
-        return line
-    if protocol.name != "telearm-ascii":
-        return None
-    from telearm.protocols.telearm_ascii import encode_watchdog
-
-    return encode_watchdog(millis, checksum)
+def rest_line(robot: Robot, protocol: WireProtocol) -> bytes:
+    """Every servo to its rest position at the robot file's rest speed: the link's safe state and the end."""
+    servo_map = ServoMap(robot, robot.channels)
+    speeds = np.full(len(servo_map.ids), robot.rest_speed)
+    return protocol.encode(servo_map.commands(servo_map.rest, speeds), robot.checksum)
 
 
 class RobotStation:
@@ -107,7 +108,7 @@ class RobotStation:
         self._last_line = b""
         self._last_write = -np.inf
         self._state_seq = 0
-        self._watchdog_pending = self.timing.watchdog_ms > 0
+        self._link_state = ""
         self._session = session
         self._sub = session.declare_subscriber(arm_key(name), self._on_sample)
         self._pub = best_effort_publisher(session, state_key(name))
@@ -156,11 +157,21 @@ class RobotStation:
                     self._step_frame(now, *newest)
                 else:
                     self._step_without_frame(now)
+                self._watch_link()
                 if now >= next_state:
                     self._publish_state()
                     next_state = now + t.state_every_s
         finally:
             self.shutdown()
+
+    def _watch_link(self) -> None:
+        status = getattr(self.link, "status", None)
+        state = str(getattr(status(), "state", "")) if callable(status) else ""
+        if state != self._link_state:
+            if self._link_state:
+                self.log(f"robot {self.name}: serial link {state}")
+            self._event("link", state=state, previous=self._link_state)
+            self._link_state = state
 
     def _values(self, frame: ArmFrame) -> tuple[np.ndarray, np.ndarray]:
         """The frame's values and confidences in the robot's channel order (missing channels: untracked)."""
@@ -211,16 +222,12 @@ class RobotStation:
         if frame is None and data == self._last_line and now - self._last_write < self.timing.keepalive_s:
             return
         self._last_line, self._last_write = data, now
-        if self._watchdog_pending:  # switched on with the first move, so it never fires before there is one
-            self._watchdog_pending = False
-            line = watchdog_line(self.protocol, self.timing.watchdog_ms, self.robot.checksum)
-            data = (line or b"") + data
         self._write(data, why, frame, targets)
 
     def _write(self, data: bytes, why: str, frame: ArmFrame | None = None, targets: Any = None) -> None:
         try:
-            self.link.write(data)
-        except ConnectionError as e:  # the link says so in its status; the loop goes on
+            self.link.write_frame(data)
+        except ConnectionError as e:  # a closed link; a lost one holds and retries by itself
             self._event("write-failed", error=str(e))
             return
         self.lines_written += 1
@@ -257,7 +264,9 @@ class RobotStation:
         if self.superseded:
             dropped["superseded"] = self.superseded
         status = getattr(self.link, "status", None)
-        link_state = str(status() if callable(status) else status or "") if status is not None else ""
+        snapshot = status() if callable(status) else None
+        line = getattr(snapshot, "line", None)
+        link_state = line() if callable(line) else ""
         self._state_seq += 1
         return RobotState(
             robot=self.boot,
@@ -275,7 +284,7 @@ class RobotStation:
             dropped=dropped,
             link=link_state[:64],
             replies=dict(getattr(self.link, "counts", {})),
-            link_drops=int(getattr(self.link, "dropped", 0) or 0),
+            link_drops=int(getattr(self.link, "frames_dropped", 0) or 0),
         )
 
     def _publish_state(self) -> None:
@@ -289,8 +298,8 @@ class RobotStation:
         with contextlib.suppress(Exception):
             self._sub.undeclare()
         if np.any(np.isfinite(self.safety.last_target)):
-            rest = self.safety.rest_commands()
-            self._write(self.protocol.encode(rest, self.robot.checksum), "shutdown")
+            sent = self.link.finish(rest_line(self.robot, self.protocol))
+            self._event("shutdown", rest_sent=sent)
             self._mode = RESTING
         self._publish_state()
         with self._lock:
