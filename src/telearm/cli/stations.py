@@ -118,7 +118,7 @@ def cmd_robot(args: argparse.Namespace) -> int:
                 c = station.safety.counters
                 print(
                     f"robot {args.name}: {station.frames_used} frames used, {station.lines_written} lines out, "
-                    f"refused {dict(station.gate.refused)}, superseded {station.superseded}, takeovers "
+                    f"refused {dict(station.gate.refused)}, takeovers "
                     f"{station.gate.takeovers}, clamped {c.clamped}, replies {dict(link.counts)}",
                     flush=True,
                 )
@@ -199,7 +199,8 @@ def cmd_operator(args: argparse.Namespace) -> int:
 
             def on_frame(frame: Any, summary: Any) -> None:
                 if trace is not None and frame is not None:
-                    trace.write(json.dumps({"seq": frame.seq, "sent_ns": frame.sent_ns}) + "\n")
+                    rec = {"seq": frame.seq, "sent_ns": frame.sent_ns, "arrival_ns": station.last_arrival_ns}
+                    trace.write(json.dumps(rec) + "\n")
                 status(frame, summary)
 
             summary = station.run(frames, on_frame, stop)

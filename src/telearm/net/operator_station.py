@@ -88,6 +88,7 @@ class OperatorStation:
         self.log = log
         self.session_id = new_id()
         self.seq = 0
+        self.last_arrival_ns = 0  # wall clock when the newest skeleton reached the station
         self.figures = LinkFigures()
         self._lock = threading.Lock()
         self._heard = threading.Event()
@@ -124,6 +125,7 @@ class OperatorStation:
 
     def publish(self, skeleton: Skeleton) -> ArmFrame | None:
         """Track one skeleton and send it; None when no robot has been heard yet (nothing sent)."""
+        self.last_arrival_ns = time.time_ns()
         values, conf = self.tracker.step(skeleton)
         with self._lock:
             boot = self.figures.robot_boot

@@ -4,11 +4,13 @@ The robot station owns the robot file, the servo map and the serial link; an ope
 angles and confidences, so what reaches a servo is decided here alone: the robot file's limits clamp every
 value, its speeds and rest pose are used, and the operator's clock is never trusted for a timer.
 
-Its loop runs on the robot's monotonic clock, once per received frame and at least every ``tick_s``:
+Everything runs on the robot's monotonic clock:
 
-* the newest accepted frame (see :mod:`telearm.net.gate`) is mapped onto the servos and sent; frames that
-  arrived while the loop was busy are superseded, never queued;
-* ``hold_after_s`` without a frame: every servo holds its last command (the operator is gone or the link
+* an accepted frame (only ever a newer one of the current session, see :mod:`telearm.net.gate`) is mapped
+  onto the servos and handed to the link as it arrives, on Zenoh's receiving thread; the link sends the
+  newest it has when the port is free, never a queue of old ones;
+* a timer loop wakes every ``tick_s`` and applies the rules that need no frame:
+  ``hold_after_s`` without a frame: every servo holds its last command (the operator is gone or the link
   is down); ``rest_after_s`` (the robot file's) after the last confident frame: the servos ease to rest;
 * while holding or resting it repeats the command line every ``keepalive_s``, which keeps the controller's
   command watchdog (the serial link switches it on at open) fed while this process lives; if the process
@@ -96,9 +98,9 @@ class RobotStation:
         self.protocol = make_protocol(robot.protocol)
         self._columns: dict[tuple[str, ...], np.ndarray] = {}
         self._lock = threading.Lock()
-        self._wake = threading.Event()
-        self._newest: tuple[ArmFrame, int, int] | None = None  # frame, monotonic ns and wall ns at receipt
-        self.superseded = 0
+        self._step_lock = threading.Lock()
+        self._trace_lock = threading.Lock()
+        self._running = True
         self.frames_used = 0
         self.lines_written = 0
         self._last_frame_mono = -np.inf
@@ -125,19 +127,22 @@ class RobotStation:
             return
         with self._lock:
             verdict = self.gate.offer(frame)
-            if not verdict.accepted:
-                return
-            if self._newest is not None:
-                self.superseded += 1
-            self._newest = (frame, mono, wall)
+        if not verdict.accepted:
+            return
         if verdict.reason == "takeover":
             self._event("takeover", session=frame.session, previous=verdict.previous_session)
-            self.log(f"robot {self.name}: operator session {frame.session[:8]} took over from "
-                     f"{verdict.previous_session[:8]}")  # fmt: skip
+            self.log(
+                f"robot {self.name}: operator session {frame.session[:8]} took over from "
+                f"{verdict.previous_session[:8]}"
+            )
         elif verdict.reason == "first":
             self._event("session", session=frame.session)
             self.log(f"robot {self.name}: following operator session {frame.session[:8]}")
-        self._wake.set()
+        # Applied here, on Zenoh's receiving thread, so a frame costs no hand-off to another thread; the
+        # step lock keeps it and the loop's timer steps one at a time.
+        with self._step_lock:
+            if self._running:
+                self._step_frame(time.monotonic(), frame, mono, wall)
 
     # -- the loop (the caller's thread) ----------------------------------------------------------------
 
@@ -148,14 +153,9 @@ class RobotStation:
         next_state = 0.0
         try:
             while not stop.is_set() and (end is None or time.monotonic() < end):
-                self._wake.wait(t.tick_s)
-                self._wake.clear()
-                with self._lock:
-                    newest, self._newest = self._newest, None
+                stop.wait(t.tick_s)
                 now = time.monotonic()
-                if newest is not None:
-                    self._step_frame(now, *newest)
-                else:
+                with self._step_lock:
                     self._step_without_frame(now)
                 self._watch_link()
                 if now >= next_state:
@@ -244,11 +244,16 @@ class RobotStation:
                     rec["recv_wall_ns"] = self._echo[2]
             if targets is not None:
                 rec["targets"] = [None if not np.isfinite(v) else round(float(v), 3) for v in targets]
-            self.trace.write(json.dumps(rec) + "\n")
+            self._trace_line(rec)
 
     def _event(self, kind: str, **fields: Any) -> None:
         if self.trace is not None:
-            self.trace.write(json.dumps({"mono": time.monotonic(), "event": kind} | fields) + "\n")
+            self._trace_line({"mono": time.monotonic(), "event": kind} | fields)
+
+    def _trace_line(self, record: dict[str, Any]) -> None:
+        assert self.trace is not None
+        with self._trace_lock:  # two threads write here: Zenoh's (frames) and the loop's (timers, state)
+            self.trace.write(json.dumps(record) + "\n")
 
     def state(self) -> RobotState:
         """What the station is doing now, as the operator sees it."""
@@ -261,8 +266,6 @@ class RobotStation:
         with self._lock:
             dropped = dict(self.gate.refused)
             session = self.gate.session
-        if self.superseded:
-            dropped["superseded"] = self.superseded
         status = getattr(self.link, "status", None)
         snapshot = status() if callable(status) else None
         line = getattr(snapshot, "line", None)
@@ -295,6 +298,8 @@ class RobotStation:
 
     def shutdown(self) -> None:
         """Every servo that was ever commanded eases to rest; stop listening."""
+        with self._step_lock:
+            self._running = False
         with contextlib.suppress(Exception):
             self._sub.undeclare()
         if np.any(np.isfinite(self.safety.last_target)):
@@ -305,6 +310,6 @@ class RobotStation:
         with self._lock:
             refused = dict(self.gate.refused)
         self._event(
-            "summary", frames_used=self.frames_used, superseded=self.superseded, refused=refused,
+            "summary", frames_used=self.frames_used, refused=refused,
             takeovers=self.gate.takeovers, clamped=self.safety.counters.clamped, lines=self.lines_written,
         )  # fmt: skip
