@@ -143,6 +143,8 @@ def run_stations(
         res["hold_after_cut_s"] = h["mono"] - cut_at if h else float("nan")
         res["rest_after_cut_s"] = r["mono"] - cut_at if r else float("nan")
         res["rejoined"] = any(e["mode"] == "tracking" for e in after)
+        back = [r for r in used if r["mono"] > cut_at + partition_s]
+        res["resumed_after_partition_end_s"] = back[0]["mono"] - cut_at - partition_s if back else float("nan")
     return res
 
 
@@ -343,7 +345,7 @@ def table(res: dict[str, Any]) -> str:
         f"| added by the network hop (p50 / p99) | {lat['added_ms_p50']:.2f} / {lat['added_ms_p99']:.2f} ms |",
         f"| partition: hold / rest after the cut (rest_after_s = {res['rest_after_s']} s) | "
         f"{_ms(p.get('hold_after_cut_s', float('nan')))} / {_ms(p.get('rest_after_cut_s', float('nan')))} ms, "
-        f"rejoined: {p.get('rejoined')} |",
+        f"frames again {_ms(p.get('resumed_after_partition_end_s', float('nan')))} ms after it ended |",
         f"| operator killed: hold / rest / new one took over | {_ms(rr['hold_after_kill_s'])} / "
         f"{_ms(rr['rest_after_kill_s'])} / {_ms(rr['takeover_after_kill_s'])} ms |",
         f"| robot station SIGKILL, emulated controller (watchdog {WATCHDOG_MS} ms): stop after the kill / after "

@@ -1,9 +1,9 @@
 """The stations' keys: a private certificate authority and one certificate per station, for mutual TLS.
 
 Both stations trust only this CA, so a peer without a certificate it signed cannot even finish the TLS
-handshake (Zenoh's ``enable_mtls``). Every certificate says which station it is in its common name
-(``operator`` or ``robot``), which the robot's access control checks before it accepts an arm frame.
-Each certificate carries both serverAuth and clientAuth, because either station may listen or connect.
+handshake (Zenoh's ``enable_mtls``). Every certificate names its station in its common name (``operator``
+or ``robot``) and carries both serverAuth and clientAuth, because either station may listen or connect;
+its subject alternative names are the names and addresses the other station dials (checked on connect).
 The keys are ECDSA P-256 made by the ``cryptography`` library; nothing here is home-made cryptography.
 """
 
