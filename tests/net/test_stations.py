@@ -115,6 +115,10 @@ def test_a_five_second_partition_holds_rests_and_rejoins(rig: StationRig, narrow
     assert _in_order(["tracking", "holding", "resting", "tracking", "holding", "resting"], _modes(rig))
     assert outside_limits(narrow_robot, ctl.moves) == []
     assert proxy.counters.partitioned > 0
+    # Frames the link held back through the outage and delivered in a burst afterwards were refused as
+    # late (or never came): none older than the hold horizon (same host: one clock) drove a servo.
+    used = [r for r in read_trace(rig.robot_trace) if r.get("line") == "frame"]
+    assert max(r["recv_wall_ns"] - r["sent_ns"] for r in used) < 0.2e9 + 0.05e9
 
 
 def test_a_restarted_operator_takes_over_and_the_takeover_is_logged(rig: StationRig, narrow_robot: Robot) -> None:

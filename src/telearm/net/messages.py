@@ -61,6 +61,7 @@ class ArmFrame:
     channels: tuple[str, ...]
     values: FloatArray
     confidence: FloatArray
+    mono_ns: int = 0  # the operator's monotonic clock at sending: only differences are used (a frame's age)
 
 
 @dataclass(frozen=True)
@@ -107,6 +108,7 @@ def encode_arm(frame: ArmFrame) -> bytes:
         "robot": frame.robot,
         "seq": frame.seq,
         "sent_ns": frame.sent_ns,
+        "mono_ns": frame.mono_ns,
         "t": frame.t,
         "channels": list(frame.channels),
         "values": [_finite_or_none(v) for v in frame.values.tolist()],
@@ -236,6 +238,7 @@ def decode_arm(data: bytes) -> ArmFrame:
         channels=tuple(channels),
         values=values,
         confidence=conf,
+        mono_ns=_int(msg, "mono_ns", 0, MAX_NS),
     )
 
 

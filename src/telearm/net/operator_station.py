@@ -133,7 +133,7 @@ class OperatorStation:
             return None
         frame = ArmFrame(
             self.session_id, boot, self.seq, time.time_ns(), float(skeleton.timestamp), self.tracker.channels,
-            values, conf,
+            values, conf, time.monotonic_ns(),
         )  # fmt: skip
         self._pub.put(encode_arm(frame))
         self.seq += 1

@@ -126,7 +126,7 @@ class RobotStation:
                 self.gate.refuse(e.reason)
             return
         with self._lock:
-            verdict = self.gate.offer(frame)
+            verdict = self.gate.offer(frame, mono)
         if not verdict.accepted:
             return
         if verdict.reason == "takeover":
