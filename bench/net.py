@@ -3,7 +3,8 @@
     .venv/bin/python bench/net.py [--json out.json] [--results docs/results.md] [--skip-firmware]
 
 Every scenario runs ``telearm robot`` and ``telearm operator`` as two processes with the bundled KERAAL
-recording (197 frames at 30 frames/s) and the paper's robot with its limits narrowed to 20..160 degrees,
+recording (197 frames at 30 frames/s; three times in a row for the clean run and the one-process pipeline
+it is compared with, twice for the partition) and the paper's robot with its limits narrowed to 20..160 degrees,
 so the recorded motion is clamped; faults come from a UDP proxy on loopback (telearm.net.fault_proxy).
 The controller is the emulated one on a pseudo-terminal (detach on watchdog), its own record of every
 move is what is judged; the SIGKILL scenario also runs against the real firmware in simavr.
@@ -148,12 +149,13 @@ def run_stations(
     return res
 
 
-def local_pipeline(robot_file: Path) -> list[float]:
+def local_pipeline(robot_file: Path, loops: int) -> list[float]:
     """The same frames through the whole pipeline in one process: skeleton in -> line handed to the link."""
     pipe = build_pipeline(PipelineSpec(robot=str(robot_file)))
     cost: list[float] = []
+    seq = load_recording(RECORDING)
     with recording_controller(timeout_action="detach") as (port, _ctl), SerialLink(port, 115200) as link:
-        for sk in replay(load_recording(RECORDING), 1.0):
+        for sk in (frame for _ in range(loops) for frame in replay(seq, 1.0)):
             t0 = time.time_ns()
             result = pipe.process(sk)
             if result.data:
@@ -389,7 +391,7 @@ def main() -> None:
     robot_file = _narrow_robot(tmp)
     robot = load_robot(robot_file)
     scenarios: dict[str, tuple[Faults | None, float, int]] = {
-        "clean loopback": (None, 0.0, 1),
+        "clean loopback": (None, 0.0, 3),
         "10 % loss": (Faults(loss=0.10), 0.0, 1),
         "30 % loss": (Faults(loss=0.30), 0.0, 1),
         "100 ms delay, 40 ms jitter": (Faults(delay_s=0.1, jitter_s=0.04), 0.0, 1),
@@ -402,7 +404,7 @@ def main() -> None:
         step(name)
         res["faults"][name] = run_stations(tmp / f"s{i}", keys, robot_file, robot, faults, cut, loops)
     step("one process")
-    local = local_pipeline(robot_file)
+    local = local_pipeline(robot_file, scenarios["clean loopback"][2])
     net = res["faults"]["clean loopback"].pop("e2e_ms")
     for r in res["faults"].values():
         r.pop("e2e_ms", None)
