@@ -3,7 +3,9 @@
 MODE ``nocert``: TLS that trusts the robot's CA but presents no certificate, then publishes well-formed
 arm frames to the robot at PORT; ``capture``: a peer with valid credentials that listens on SPY (the
 operator connects to it too) and records every arm frame it gets into OUT, until killed; ``replay``: with
-valid credentials, publishes the frames in OUT to the robot again, in order, then reversed.
+valid credentials, publishes the frames in OUT to the robot again, in order, then reversed; ``extreme``:
+with valid credentials, learns the robot's boot id from its state and sends 90 frames of absurd angles
+(+-1e6 degrees, null), as a compromised operator could.
 """
 
 from __future__ import annotations
@@ -53,6 +55,26 @@ def main() -> None:
                 pub.put(encode_arm(frame))
             time.sleep(1 / 30)
         print(f"sent 120 frames, peers {len(list(session.info.peers_zid()))}", flush=True)
+    elif mode == "extreme":
+        boot: list[str] = []
+        session.declare_subscriber(
+            "telearm/robot/state", lambda s: boot.append(json.loads(s.payload.to_bytes())["robot"])
+        )
+        deadline = time.monotonic() + 10
+        while not boot and time.monotonic() < deadline:
+            time.sleep(0.05)
+        sid = new_id()
+        for seq in range(90):
+            v = [1e6, -1e6, None, 1e6 if seq % 2 else -1e6][seq % 4]
+            values = np.full(len(CHANNELS), np.nan if v is None else v)
+            values[::3] = -values[::3]
+            frame = ArmFrame(
+                sid, boot[-1], seq, time.time_ns(), seq / 30, CHANNELS, values, np.ones(len(CHANNELS)),
+                time.monotonic_ns(),
+            )  # fmt: skip
+            pub.put(encode_arm(frame))
+            time.sleep(1 / 30)
+        print(f"sent 90 extreme frames to {boot[-1][:8]}", flush=True)
     elif mode == "replay":
         frames = [bytes.fromhex(line) for line in out.read_text().split()]
         for data in [*frames, *reversed(frames)]:

@@ -102,3 +102,22 @@ def test_replayed_network_traffic_moves_nothing(rig: StationRig, narrow_robot: R
     rest = {s.id: s.rest for s in narrow_robot.servos}
     assert all(abs(m.angle - rest[m.servo_id]) < 0.05 for m in ctl.moves[moves_before:])
     assert len([r for r in read_trace(rig.robot_trace) if r.get("line") == "frame"]) == used_before
+
+
+def test_an_authenticated_operator_sending_absurd_angles_stays_inside_the_limits(
+    rig: StationRig, keys: Path, narrow_robot: Robot
+) -> None:
+    with recording_controller(timeout_action="detach") as (port, ctl):
+        robot, robot_out = rig.start_robot(port)
+        assert rig.wait_robot_ready(robot_out), robot_out.read_text()
+        attacker = _attacker("extreme", keys, rig.robot_port, rig.folder / "unused")
+        out, _ = attacker.communicate(timeout=60)
+        assert attacker.returncode == 0 and b"sent 90 extreme frames" in out, out
+        _stop_robot(rig, robot, robot_out)
+    summary = rig.robot_events("summary")[-1]
+    assert summary["frames_used"] > 0 and summary["clamped"] > 0  # it drove the robot, only to its limits
+    assert ctl.moves and outside_limits(narrow_robot, ctl.moves) == []
+    limits = {s.id: s.limits for s in narrow_robot.servos}
+    assert {m.angle for m in ctl.moves} <= {v for lo_hi in limits.values() for v in lo_hi} | {
+        s.rest for s in narrow_robot.servos
+    }  # every move is a limit (clamped) or the rest pose

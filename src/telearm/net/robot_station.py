@@ -141,8 +141,14 @@ class RobotStation:
         # Applied here, on Zenoh's receiving thread, so a frame costs no hand-off to another thread; the
         # step lock keeps it and the loop's timer steps one at a time.
         with self._step_lock:
-            if self._running:
+            if not self._running:
+                return
+            try:
                 self._step_frame(time.monotonic(), frame, mono, wall)
+            except (ValueError, IndexError, FloatingPointError) as e:  # never reaches a servo, never stops us
+                with self._lock:
+                    self.gate.refuse("bad_frame")
+                self._event("bad-frame", error=str(e)[:200])
 
     # -- the loop (the caller's thread) ----------------------------------------------------------------
 
