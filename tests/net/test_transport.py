@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import socket
+import sys
 import threading
 import time
 from pathlib import Path
@@ -37,6 +38,18 @@ def test_the_robot_command_names_the_missing_key_file(tmp_path: Path, capsys: py
     code = main(["robot", "--keys", str(tmp_path), "--listen", "127.0.0.1:7447", "--port", "loop://"])
     err = capsys.readouterr().err
     assert code == 2 and f"{tmp_path / 'ca.pem'}: missing" in err, err
+
+
+def test_without_the_net_extra_the_commands_say_how_to_install_it(
+    keys: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "zenoh", None)  # import zenoh now raises ImportError
+    assert main(["robot", "--keys", str(keys), "--listen", "127.0.0.1:7447", "--port", "loop://"]) == 2
+    assert "pip install 'telearm[net]'" in capsys.readouterr().err
+    monkeypatch.setitem(sys.modules, "cryptography", None)
+    monkeypatch.delitem(sys.modules, "telearm.net.keys", raising=False)
+    assert main(["keys", "--out", str(tmp_path / "k")]) == 2
+    assert "pip install 'telearm[net]'" in capsys.readouterr().err
 
 
 def test_the_fault_proxy_drops_about_the_share_it_is_told_and_only_on_loopback() -> None:

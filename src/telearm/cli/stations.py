@@ -26,8 +26,13 @@ DEFAULT_KEYS = "keys"
 
 
 def cmd_keys(args: argparse.Namespace) -> int:
-    from telearm.net.keys import make_ca, make_station
-    from telearm.net.transport import NetSetupError
+    from telearm.errors import ExtraMissingError
+    from telearm.net.transport import HINT, NetSetupError
+
+    try:
+        from telearm.net.keys import make_ca, make_station
+    except ImportError:
+        raise ExtraMissingError(HINT) from None
 
     out = Path(args.out)
     if (out / "ca.pem").exists() and not args.force:
