@@ -151,7 +151,7 @@ def run_stations(
 
 def local_pipeline(robot_file: Path, loops: int) -> list[float]:
     """The same frames through the whole pipeline in one process: skeleton in -> line handed to the link."""
-    pipe = build_pipeline(PipelineSpec(robot=str(robot_file)))
+    pipe = build_pipeline(PipelineSpec(robot=str(robot_file), retarget="paper"))  # what the operator runs
     cost: list[float] = []
     seq = load_recording(RECORDING)
     with recording_controller(timeout_action="detach") as (port, _ctl), SerialLink(port, 115200) as link:
