@@ -33,10 +33,9 @@ def _missing_tools() -> list[str]:
         missing.append("make")
     if shutil.which("avr-g++") is None:
         missing.append("avr-g++ (gcc-avr, avr-libc)")
-    if (
-        shutil.which("pkg-config") is None
-        or subprocess.run(["pkg-config", "--exists", "simavr"], check=False).returncode != 0
-    ):
+    if shutil.which("pkg-config") is None or subprocess.run(
+        ["pkg-config", "--exists", "simavr"], check=False
+    ).returncode != 0:
         missing.append("libsimavr-dev")
     return missing
 
