@@ -117,23 +117,58 @@ def test_missing_wrist_holds_only_the_forearm_servos() -> None:
     assert b"nan" not in r.data
 
 
-def test_tracking_loss_eases_to_rest_after_the_timeout() -> None:
-    p = pipeline()
-    for i in range(10):
-        p.process(pose(i / 30, i / 10))
+def _robot_resting_after(rest_after_s: float):
+    return parse_robot(
+        {
+            "safety": {"rest_after_s": rest_after_s, "rest_speed": 20.0},
+            "defaults": {"speed": 200.0},
+            "servo": [{"id": i + 1, "angle": ch, "rest": 90.0} for i, ch in enumerate(PAPER_CHANNELS)],
+        }
+    )
+
+
+def _tracked_then_lost(n_tracked: int, n_lost: int, fps: float) -> SkeletonSequence:
+    frames = [pose(i / fps, i / 10) for i in range(n_tracked)]
     lost = pose(0.0)
     lost.confidence[:] = 0.0
-    states = []
-    for i in range(10, 40):
-        r = p.process(Skeleton(i / 30, lost.positions, lost.confidence, CANONICAL))
-        states.append(r.states[0])
-    assert states[0] == HOLDING
-    k = states.index(RESTING)
-    assert (k + 10) / 30 - 9 / 30 >= ROBOT.rest_after_s - 1e-9
-    assert all(s == RESTING for s in states[k:])
-    assert r.servo[0] == 90.0 and r.commands[0].speed == 20.0
+    lost_frames = range(n_tracked, n_tracked + n_lost)
+    frames += [Skeleton(i / fps, lost.positions, lost.confidence, CANONICAL) for i in lost_frames]
+    return SkeletonSequence.from_frames(frames)
+
+
+@pytest.mark.parametrize("path", ["live", "batch"])
+@pytest.mark.parametrize(("rest_after_s", "fps"), [(0.5, 30.0), (1.2, 30.0), (0.25, 100.0)])
+def test_tracking_loss_rests_at_rest_after_s_within_one_frame(path: str, rest_after_s: float, fps: float) -> None:
+    robot = _robot_resting_after(rest_after_s)
+    p = Pipeline(PaperVectorizer(), make_filter("paper-lkf"), robot)
+    seq = _tracked_then_lost(10, int(3 * rest_after_s * fps), fps)
+    if path == "live":
+        results = [p.process(sk) for sk in seq]
+        states = [r.states for r in results]
+        servo = np.array([r.servo for r in results])
+    else:
+        batch = p.run_batch(seq)
+        states, servo = batch.states, batch.servo
+    t_lost = seq.timestamps[9]  # the last confident frame
+    first_rest = next(k for k, s in enumerate(states) if s[0] == RESTING)
+    waited = seq.timestamps[first_rest] - t_lost
+    # Rest starts on the first frame at or after rest_after_s: never before, and at most one frame late.
+    assert rest_after_s - 1e-9 <= waited < rest_after_s + 1 / fps - 1e-9
+    assert all(s == (HOLDING,) * 8 for s in states[10:first_rest])  # holding the last command until then
+    assert all(s == (RESTING,) * 8 for s in states[first_rest:])
+    np.testing.assert_array_equal(servo[10:first_rest], np.repeat(servo[9:10], first_rest - 10, axis=0))
+    np.testing.assert_array_equal(servo[first_rest:], 90.0)
+
+
+def test_tracking_loss_eases_to_rest_at_the_rest_speed_and_rejoins_at_once() -> None:
+    p = pipeline()
+    seq = _tracked_then_lost(10, 30, 30.0)
+    r = [p.process(sk) for sk in seq][-1]
+    assert r.states[0] == RESTING
+    assert r.servo[0] == 90.0 and {c.speed for c in r.commands} == {20.0}
     # Tracking comes back: the servo follows again at once.
-    assert p.process(pose(41 / 30, 4.1)).states[0] == TRACKING
+    back = p.process(pose(41 / 30, 4.1))
+    assert back.states == (TRACKING,) * 8 and {c.speed for c in back.commands} == {200.0}
 
 
 def test_servo_never_commanded_is_not_sent() -> None:
