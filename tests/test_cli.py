@@ -7,11 +7,16 @@ import json
 import re
 from pathlib import Path
 
+import numpy as np
 import pytest
 
+from telearm.angles import PAPER_CHANNELS
 from telearm.cli import DEMO_RECORDING, main
+from telearm.filters import make_filter, make_joint_smoother
+from telearm.formats import read_skeletons
 from telearm.links.emulator import emulated_controller
 from telearm.servo import load_robot
+from telearm.vectorize import PaperVectorizer
 
 ROBOT = load_robot(Path(__file__).parents[1] / "robots" / "telebot.toml")
 
@@ -71,13 +76,30 @@ def test_run_replays_to_a_serial_port(tmp_path: Path, capsys: pytest.CaptureFixt
     assert "summary" in out and "rest pose sent" in out
 
 
+def _columns(path: Path, prefix: str) -> np.ndarray:
+    """The CSV's ``prefix.*`` columns as floats (empty cells NaN)."""
+    rows = list(csv.DictReader(path.open()))
+    names = [k for k in rows[0] if k.startswith(prefix)]
+    return np.array([[float(r[k]) if r[k] else np.nan for k in names] for r in rows])
+
+
+def _demo_angles():  # type: ignore[no-untyped-def]
+    return PaperVectorizer().sequence(read_skeletons(DEMO_RECORDING))
+
+
 def test_filter_parameters_from_the_command_line(tmp_path: Path) -> None:
     a, b = tmp_path / "a.csv", tmp_path / "b.csv"
     lkf = ["--filter", "paper-lkf", "--retarget", "paper"]
     assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(a), *lkf]) == 0
     extra = ["--param", "ExpM=5", "--param", "window=3"]
-    assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(b), *lkf, *extra]) == 0
-    assert a.read_text() != b.read_text()
+    assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(b), *extra, *lkf]) == 0
+    # The filtered columns are the paper LKF with exactly those parameters (written to 3 decimals) ...
+    angles = _demo_angles()
+    for out, params in ((a, {}), (b, {"ExpM": 5, "window": 3})):
+        expected = make_filter("paper-lkf", **params).run(angles).values
+        np.testing.assert_allclose(_columns(out, "filtered."), expected, rtol=0, atol=5.1e-4)
+    # ... which is not the default filter: the parameters changed the output.
+    assert np.nanmax(np.abs(_columns(a, "filtered.") - _columns(b, "filtered."))) > 1.0
 
 
 def test_joint_filter_from_the_command_line(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
@@ -85,7 +107,15 @@ def test_joint_filter_from_the_command_line(tmp_path: Path, capsys: pytest.Captu
     assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(a)]) == 0
     extra = ["--joint-filter", "holt:moderate", "--joint-param", "smoothing=0.6"]
     assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(b), *extra]) == 0
-    assert a.read_text() != b.read_text()
+    # The raw angles are the unsmoothed skeleton's either way; with only a joint filter given, the filtered
+    # angles are the VA of the Holt-smoothed skeleton (preset moderate, smoothing 0.6) and no angle filter.
+    np.testing.assert_array_equal(_columns(b, "raw."), _columns(a, "raw."))
+    np.testing.assert_allclose(_columns(b, "raw."), _demo_angles().values, rtol=0, atol=5.1e-4)
+    smoother = make_joint_smoother("holt:moderate", smoothing=0.6)
+    assert smoother is not None
+    expected = PaperVectorizer().sequence(smoother.run(read_skeletons(DEMO_RECORDING))).values
+    np.testing.assert_allclose(_columns(b, "filtered."), expected, rtol=0, atol=5.1e-4)
+    assert np.nanmax(np.abs(_columns(b, "filtered.") - _columns(b, "raw."))) > 1.0
     rc = main(["angles", "--input", str(DEMO_RECORDING), "--out", str(b), "--joint-filter", "holt:silky"])
     assert rc == 2 and "unknown Holt preset 'silky'" in capsys.readouterr().err
 
@@ -136,8 +166,32 @@ def test_run_from_a_live_source_spec(capsys: pytest.CaptureFixture) -> None:
     assert "summary" in out
 
 
-def test_every_subcommand_is_registered() -> None:
-    from telearm.cli import make_parser
+def test_session_and_evaluation_subcommands_do_their_job_through_main(
+    tmp_path: Path, capsys: pytest.CaptureFixture
+) -> None:
+    """The one entry point reaches every subcommand: each does what it says on the bundled recording."""
+    from telearm.sources.mcap_io import read_session
 
-    sub = next(a for a in make_parser()._actions if a.dest == "command")
-    assert {"demo", "angles", "run", "eval", "report", "record", "replay", "convert"} <= set(sub.choices)
+    seq = read_skeletons(DEMO_RECORDING)
+    out_csv, rec, rep = tmp_path / "a.csv", tmp_path / "rec.mcap", tmp_path / "rep.mcap"
+    assert main(["convert", "--input", str(DEMO_RECORDING), "--out", str(out_csv)]) == 0
+    back = read_skeletons(out_csv)
+    np.testing.assert_array_equal(back.positions, seq.positions)
+    np.testing.assert_array_equal(back.timestamps, seq.timestamps)
+    record = ["record", "--source", f"file:{DEMO_RECORDING}", "--speed", "0", "--out", str(rec), "--quiet"]
+    assert main(record) == 0
+    assert main(["replay", str(rec), "--speed", "0", "--out", str(rep), "--quiet"]) == 0
+    recorded, replayed = read_session(rec), read_session(rep)
+    np.testing.assert_array_equal(recorded.skeletons.positions, seq.positions)
+    assert [c.line for c in replayed.commands] == [c.line for c in recorded.commands]
+    assert len(recorded.commands) == len(seq) + 1  # every frame, then the rest pose
+    capsys.readouterr()
+    assert main(["eval", "file", "--input", str(DEMO_RECORDING), "--filter", "none"]) == 0
+    table = capsys.readouterr().out.splitlines()
+    assert "197 frames" in table[0]
+    header = table[1].split()
+    rows = {line.split()[0]: line.split()[1:] for line in table[2:] if line.strip()}
+    assert set(rows) == set(PAPER_CHANNELS)
+    # With no filter the output is the raw angles: its jitter is the raw jitter, channel by channel.
+    j, jr = header.index("jitter_deg"), header.index("jitter_raw_deg")
+    assert all(float(r[j]) == float(r[jr]) > 0 for r in rows.values())

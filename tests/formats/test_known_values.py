@@ -11,16 +11,21 @@ import json
 from pathlib import Path
 
 import numpy as np
+import pytest
 import scipy.io
 from scipy.spatial.transform import Rotation
 
 from telearm.formats import (
+    FORMATS,
+    detect_format,
     read_csv,
     read_dhp19,
     read_keraal_blazepose,
     read_keraal_kinect,
     read_keraal_kinect_orientations,
+    read_keraal_vicon,
     read_keraal_vicon_orientations,
+    read_krajjat,
     read_msr_action3d,
     read_msrc12,
     read_skeletons,
@@ -49,6 +54,99 @@ def _text(rows: np.ndarray) -> str:
     return "\n".join(" ".join(repr(float(v)) for v in row) for row in rows) + "\n"
 
 
+# -- the tiny files, one writer per format ---------------------------------------------------------------
+
+
+def _msr_file(tmp_path: Path, pos: np.ndarray, conf: np.ndarray) -> Path:
+    path = tmp_path / "a01_s01_e01_skeleton3D.txt"  # 20 lines "x y z confidence" per frame
+    path.write_text(_text(np.concatenate([pos, conf], axis=-1).reshape(-1, 4)))
+    return path
+
+
+def _msrc12_file(tmp_path: Path, ticks: np.ndarray, pos: np.ndarray, w: np.ndarray) -> Path:
+    path = tmp_path / "P1_1_1_p19.csv"  # a row a frame: ticks, then 20 x "x y z w"
+    path.write_text(_text(np.concatenate([ticks[:, None], np.concatenate([pos, w], -1).reshape(len(pos), -1)], 1)))
+    return path
+
+
+def _keraal_file(tmp_path: Path, system: str, pos: np.ndarray, quat: np.ndarray) -> Path:
+    path = tmp_path / f"G3-{system}-X.txt"  # a row a frame: joints x "x y z qx qy qz qw"
+    path.write_text(_text(np.concatenate([pos, quat], axis=-1).reshape(len(pos), -1)))
+    return path
+
+
+def _krajjat_file(tmp_path: Path) -> Path:
+    path = tmp_path / "krajjat_sequence_x.tsv"
+    path.write_text(
+        "FrameID\t1\nDate recording\t2024-01-01\n"
+        "Timestamp\tShoulderRight_X\tShoulderRight_Y\tShoulderRight_Z\tHandLeft_X\tHandLeft_Y\tHandLeft_Z\n"
+        "12.5\t0.25\t0.4\t2.1\t-0.3\t0.1\t1.9\n"
+        "12.56\t0.26\t0.41\t2.2\t-0.31\t0.11\t1.8\n"
+    )
+    return path
+
+
+def _csv_file(tmp_path: Path) -> Path:
+    path = tmp_path / "take.csv"
+    path.write_text("t,WristRight_x,WristRight_y,WristRight_z,Head_x,Head_y,Head_z,Head_c\n"
+                    "0.5,0.1,0.2,1.5,0.01,0.7,1.6,0.5\n0.52,0.11,0.21,1.4,0.02,0.71,1.61,\n")  # fmt: skip
+    return path
+
+
+def _blazepose_file(tmp_path: Path) -> Path:
+    frames = {
+        "10.0": {"Left_shoulder": [0.6, 0.3, -0.1], "Right_wrist": [0.35, 0.55, -0.25]},
+        "2.0": {"Left_shoulder": [0.62, 0.31, -0.12], "Right_wrist": [0.36, 0.5, -0.2]},
+    }
+    path = tmp_path / "G3-BP-X.json"
+    path.write_text(json.dumps({"positions": frames}))
+    return path
+
+
+def _dhp19_file(tmp_path: Path, mm: np.ndarray) -> Path:
+    path = tmp_path / "S1_1_1.mat"
+    scipy.io.savemat(str(path), {"XYZPOS": {n: mm[:, i] for i, n in enumerate(DHP19_NAMES)}})
+    return path
+
+
+#: A small file of each registered format, as the tests below write it, and the reader it is for.
+EXAMPLES = {
+    "msr-action3d": (lambda d: _msr_file(d, _values(2, 20, 1.0), np.ones((2, 20, 1))), read_msr_action3d),
+    "msrc12": (
+        lambda d: _msrc12_file(d, np.array([0.0, 33_000.0]), _values(2, 20, 1.0), np.ones((2, 20, 1))),
+        read_msrc12,
+    ),
+    "keraal-kinect": (
+        lambda d: _keraal_file(d, "Kinect", _values(2, 25, 1.0), np.zeros((2, 25, 4))),
+        read_keraal_kinect,
+    ),
+    "keraal-vicon": (
+        lambda d: _keraal_file(d, "Vicon", _values(2, 17, 1000.0), np.zeros((2, 17, 4))),
+        read_keraal_vicon,
+    ),
+    "keraal-blazepose": (_blazepose_file, read_keraal_blazepose),
+    "krajjat": (_krajjat_file, read_krajjat),
+    "csv": (_csv_file, read_csv),
+    "dhp19": (lambda d: _dhp19_file(d, _values(2, 13, 1000.0)), read_dhp19),
+}
+
+
+def test_every_registered_format_detects_and_reads_its_files(tmp_path: Path) -> None:
+    assert set(EXAMPLES) == set(FORMATS)  # a new format comes with its known-value test
+    for name, (write, reader) in EXAMPLES.items():
+        (folder := tmp_path / name).mkdir()
+        path = write(folder)
+        assert detect_format(path) == name
+        own = reader(path)
+        for spelling in (None, name, name.upper().replace("-", "_")):  # "_" may stand for "-", any case
+            got = read_skeletons(path, format=spelling)
+            assert got.joint_set == own.joint_set and got.source == str(path)
+            np.testing.assert_array_equal(got.positions, own.positions)
+            np.testing.assert_array_equal(got.timestamps, own.timestamps)
+    with pytest.raises(ValueError, match="unknown format 'bvh': expected one of csv, msr-action3d"):
+        read_skeletons(_csv_file(tmp_path), format="bvh")
+
+
 # -- Kinect v1: MSR Action3D and MSRC-12 (metres, Kinect camera space as written) ------------------------
 
 
@@ -57,9 +155,7 @@ def test_msr_action3d_is_metres_in_file_order_at_15_per_second(tmp_path: Path) -
     conf = np.zeros((3, 20, 1))
     conf[:, :2] = 1.0  # the file marks only the shoulders as tracked
     pos[2, 13] = 0.0  # Knee1 untracked in the last frame: all zeros
-    path = tmp_path / "a01_s01_e01_skeleton3D.txt"
-    path.write_text(_text(np.concatenate([pos, conf], axis=-1).reshape(60, 4)))
-    seq = read_skeletons(path)
+    seq = read_skeletons(path := _msr_file(tmp_path, pos, conf))
     np.testing.assert_array_equal(seq.positions, pos)
     np.testing.assert_array_equal(seq.timestamps, [0.0, 1 / 15, 2 / 15])
     # The joint map (MSR's own order, chain 1 = left): each canonical joint is the file's row for it.
@@ -78,10 +174,7 @@ def test_msrc12_ticks_are_microseconds_and_positions_metres(tmp_path: Path) -> N
     pos = _values(3, 20, 1.0)
     w = np.ones((3, 20, 1))
     ticks = np.array([5_000_000.0, 5_033_000.0, 5_100_000.0])
-    rows = np.concatenate([ticks[:, None], np.concatenate([pos, w], axis=-1).reshape(3, 80)], axis=1)
-    path = tmp_path / "P1_1_1_p19.csv"
-    path.write_text(_text(rows))
-    seq = read_skeletons(path)
+    seq = read_skeletons(path := _msrc12_file(tmp_path, ticks, pos, w))
     assert seq.joint_set.names == KINECT_V1_NAMES
     np.testing.assert_allclose(seq.timestamps, [0.0, 0.033, 0.1], rtol=0, atol=1e-12)
     np.testing.assert_array_equal(seq.positions, pos)
@@ -89,7 +182,7 @@ def test_msrc12_ticks_are_microseconds_and_positions_metres(tmp_path: Path) -> N
                            ("ShoulderLeft", "ShoulderLeft"), ("WristRight", "WristRight")]:  # fmt: skip
         np.testing.assert_array_equal(seq.joint(canonical), pos[:, KINECT_V1_NAMES.index(own)])
     assert np.all(seq.confidence == 1.0)
-    path.write_text(_text(rows).replace(" ", ","))  # the comma-separated variant reads the same
+    path.write_text(path.read_text().replace(" ", ","))  # the comma-separated variant reads the same
     np.testing.assert_array_equal(read_msrc12(path).positions, pos)
 
 
@@ -102,9 +195,7 @@ def test_keraal_kinect_is_metres_in_sdk_order_with_orientations(tmp_path: Path) 
     quat[:, :, 3] = 1.0
     quat[:, 9] = [0.0, np.sin(0.3), 0.0, np.cos(0.3)]  # the right elbow turned about y
     quat[:, 3] = 0.0  # the head is a leaf joint: no orientation
-    path = tmp_path / "G3-Kinect-X.txt"
-    path.write_text(_text(np.concatenate([pos, quat], axis=-1).reshape(2, 175)))
-    seq = read_skeletons(path)
+    seq = read_skeletons(path := _keraal_file(tmp_path, "Kinect", pos, quat))
     np.testing.assert_array_equal(seq.positions, pos)
     np.testing.assert_array_equal(seq.joint("ElbowRight"), pos[:, CANONICAL_JOINTS.index("ElbowRight")])
     np.testing.assert_array_equal(seq.timestamps, [0.0, 1 / 30])
@@ -113,24 +204,14 @@ def test_keraal_kinect_is_metres_in_sdk_order_with_orientations(tmp_path: Path) 
 
 
 def test_krajjat_keeps_its_seconds_metres_and_joint_names(tmp_path: Path) -> None:
-    path = tmp_path / "krajjat_sequence_x.tsv"
-    path.write_text(
-        "FrameID\t1\nDate recording\t2024-01-01\n"
-        "Timestamp\tShoulderRight_X\tShoulderRight_Y\tShoulderRight_Z\tHandLeft_X\tHandLeft_Y\tHandLeft_Z\n"
-        "12.5\t0.25\t0.4\t2.1\t-0.3\t0.1\t1.9\n"
-        "12.56\t0.26\t0.41\t2.2\t-0.31\t0.11\t1.8\n"
-    )
-    seq = read_skeletons(path)
+    seq = read_skeletons(_krajjat_file(tmp_path))
     np.testing.assert_array_equal(seq.timestamps, [12.5, 12.56])
     np.testing.assert_array_equal(seq.joint("ShoulderRight"), [[0.25, 0.4, 2.1], [0.26, 0.41, 2.2]])
     np.testing.assert_array_equal(seq.joint("HandLeft"), [[-0.3, 0.1, 1.9], [-0.31, 0.11, 1.8]])
 
 
 def test_generic_csv_is_metres_and_seconds_as_written(tmp_path: Path) -> None:
-    path = tmp_path / "take.csv"
-    path.write_text("t,WristRight_x,WristRight_y,WristRight_z,Head_x,Head_y,Head_z,Head_c\n"
-                    "0.5,0.1,0.2,1.5,0.01,0.7,1.6,0.5\n0.52,0.11,0.21,1.4,0.02,0.71,1.61,\n")  # fmt: skip
-    seq = read_csv(path)
+    seq = read_csv(_csv_file(tmp_path))
     np.testing.assert_array_equal(seq.timestamps, [0.5, 0.52])
     np.testing.assert_array_equal(seq.joint("WristRight"), [[0.1, 0.2, 1.5], [0.11, 0.21, 1.4]])
     np.testing.assert_array_equal(seq.joint("Head"), [[0.01, 0.7, 1.6], [0.02, 0.71, 1.61]])
@@ -148,9 +229,7 @@ def test_keraal_vicon_millimetres_z_up_become_kinect_metres(tmp_path: Path) -> N
     turn = Rotation.from_euler("z", 30, degrees=True)  # a target turned 30 degrees about the vertical
     quat[:, :, :] = turn.as_quat()
     quat[:, KERAAL_VICON_NAMES.index("Head")] = 0.0  # no orientation
-    path = tmp_path / "G3-Vicon-X.txt"
-    path.write_text(_text(np.concatenate([pos, quat], axis=-1).reshape(2, 119)))
-    seq = read_skeletons(path)
+    seq = read_skeletons(path := _keraal_file(tmp_path, "Vicon", pos, quat))
     x, y, z = pos[..., 0], pos[..., 1], pos[..., 2]
     np.testing.assert_allclose(seq.positions, np.stack([-y, z, -x], axis=-1) / 1000, rtol=1e-12)
     # RightShoulder is target 7: (1070, 2140, 3007) mm in the first frame, so (-2.14, 3.007, -1.07) m.
@@ -163,12 +242,6 @@ def test_keraal_vicon_millimetres_z_up_become_kinect_metres(tmp_path: Path) -> N
     got = Rotation.from_quat(q[0, KERAAL_VICON_NAMES.index("Chest")]).as_matrix()
     np.testing.assert_allclose(got, m @ turn.as_matrix(), atol=1e-12)
     np.testing.assert_array_equal(q[:, KERAAL_VICON_NAMES.index("Head")], 0.0)
-
-
-def _dhp19_file(tmp_path: Path, mm: np.ndarray) -> Path:
-    path = tmp_path / "S1_1_1.mat"
-    scipy.io.savemat(str(path), {"XYZPOS": {n: mm[:, i] for i, n in enumerate(DHP19_NAMES)}})
-    return path
 
 
 def test_dhp19_millimetres_z_up_become_kinect_metres(tmp_path: Path) -> None:
@@ -203,13 +276,7 @@ def test_dhp19_person_standing_faces_minus_z_with_left_at_smaller_x(tmp_path: Pa
 
 
 def test_keraal_blazepose_flips_x_and_y_and_keeps_its_units(tmp_path: Path) -> None:
-    frames = {
-        "10.0": {"Left_shoulder": [0.6, 0.3, -0.1], "Right_wrist": [0.35, 0.55, -0.25]},
-        "2.0": {"Left_shoulder": [0.62, 0.31, -0.12], "Right_wrist": [0.36, 0.5, -0.2]},
-    }
-    path = tmp_path / "G3-BP-X.json"
-    path.write_text(json.dumps({"positions": frames}))
-    seq = read_skeletons(path)
+    seq = read_skeletons(path := _blazepose_file(tmp_path))
     np.testing.assert_allclose(seq.timestamps, [0.0, 8 / 30])  # sorted numerically, (frame - first) / 30
     np.testing.assert_allclose(seq.joint("ShoulderLeft"), [[0.38, 0.69, -0.12], [0.4, 0.7, -0.1]])
     np.testing.assert_allclose(seq.joint("WristRight"), [[0.64, 0.5, -0.2], [0.65, 0.45, -0.25]])

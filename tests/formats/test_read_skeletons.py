@@ -7,14 +7,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from telearm.formats import FORMATS, FormatError, detect_format, read_skeletons, write_csv
+from telearm.formats import FormatError, detect_format, read_skeletons, write_csv
 from telearm.skeleton import KINECT_V1, SkeletonSequence
-
-
-def test_formats_list() -> None:
-    assert set(FORMATS) == {
-        "csv", "msr-action3d", "msrc12", "keraal-kinect", "keraal-vicon", "keraal-blazepose", "krajjat", "dhp19",
-    }  # fmt: skip
 
 
 @pytest.mark.parametrize(
