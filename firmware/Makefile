@@ -3,7 +3,9 @@
 #   make test       host unit tests (cmake/ctest) + bounded fuzz run + simavr tests (pytest)
 #   make fuzz       fuzz the parser for FUZZ_TIME seconds (default 60)
 #   make flash      avrdude to an Uno/Nano on PORT (see README.md)
-# Parts whose tools are missing print "skipped: ... missing" and do not fail the build.
+# Parts whose tools are missing print "skipped: ... missing" and do not fail the build, except under CI
+# (the environment variable CI set, and not "0" or "false"): there a missing tool fails `make test`, so a
+# green CI always means the firmware was built and tested.
 
 ROOT     := $(abspath ..)
 BUILD    := build
@@ -29,6 +31,13 @@ AVRLDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections
 
 FW_SRCS  := main.cpp uart.cpp servo.cpp hw_watchdog.cpp protocol.cpp limits.cpp ramp.cpp controller.cpp
 FW_HDRS  := $(wildcard $(SRC)/*.h)
+
+# CI=true, CI=1, CI=yes...: strict; unset, empty, 0 or false: a missing tool is a friendly skip.
+CI_STRICT := $(filter-out 0 false False FALSE,$(strip $(CI)))
+# $(call skip,what is skipped and why): print it, and under CI fail.
+skip = @echo "skipped: $(1)"$(if $(CI_STRICT), && echo "error: CI=$(CI) and a firmware part cannot run: $(1)" >&2 && exit 1)
+MISSING_AVR := firmware image: avr-g++ (gcc-avr, avr-libc) missing
+MISSING_FUZZ := fuzz run: clang with libFuzzer (clang, libclang-rt-14-dev) missing
 
 HAVE_AVR    := $(shell command -v $(AVRCXX) >/dev/null 2>&1 && echo yes)
 HAVE_SIMAVR := $(shell pkg-config --exists simavr 2>/dev/null && echo yes)
@@ -82,7 +91,7 @@ ifeq ($(HAVE_CMAKE),yes)
 	cmake --build $(BUILD)/host -j2
 	cd $(BUILD)/host && ctest --output-on-failure
 else
-	@echo "skipped: host unit tests: cmake missing"
+	$(call skip,host unit tests: cmake missing)
 endif
 
 # ---- fuzzing -----------------------------------------------------------------------------------
@@ -103,7 +112,7 @@ ifeq ($(HAVE_FUZZ),yes)
 	  grep -E '^Done|stat::number_of_executed_units' $(BUILD)/fuzz.log; \
 	  if [ $$rc -ne 0 ]; then tail -40 $(BUILD)/fuzz.log; echo "fuzz: FAILED (exit $$rc, log $(BUILD)/fuzz.log)"; exit 1; fi
 else
-	@echo "skipped: fuzz run: clang with libFuzzer (clang, libclang-rt-14-dev) missing"
+	$(call skip,$(MISSING_FUZZ))
 endif
 
 fuzz:
@@ -123,14 +132,14 @@ ifeq ($(HAVE_AVR)$(HAVE_SIMAVR),yesyes)
 	  $(BUILD)/telearm-fw-1m.elf $(BUILD)/telearm-fw-500k.elf $(BUILD)/telearm-sim
 	cd $(ROOT) && $(PYTHON) -m pytest -q tests/firmware
 else
-	@echo "skipped: simavr tests: $(if $(HAVE_AVR),,avr-g++ )$(if $(HAVE_SIMAVR),,simavr/libsimavr-dev )missing"
+	$(call skip,simavr tests: $(if $(HAVE_AVR),,avr-g++ )$(if $(HAVE_SIMAVR),,simavr/libsimavr-dev )missing)
 endif
 
 test: host-test fuzz-check sim-test
 ifeq ($(HAVE_AVR),yes)
 	$(MAKE) all
 else
-	@echo "skipped: firmware image: avr-g++ (gcc-avr, avr-libc) missing"
+	$(call skip,$(MISSING_AVR))
 endif
 
 clean:

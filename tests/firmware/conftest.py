@@ -3,6 +3,7 @@ servo pin map read from firmware/src/config.h (the firmware's own configuration,
 
 from __future__ import annotations
 
+import os
 import re
 import time
 from collections.abc import Iterator
@@ -112,9 +113,16 @@ class Firmware:
             time.sleep(0.005)
 
 
+def ci_strict() -> bool:
+    """Under CI (CI set, and not "0" or "false") the firmware suite must run: a skip would hide that it did not."""
+    return os.environ.get("CI", "").strip() not in ("", "0", "false", "False", "FALSE")
+
+
 def _skip_unless_available() -> None:
     ok, why = avr.avr_available()
     if not ok:
+        if ci_strict():
+            pytest.fail(f"firmware simavr tests cannot run under CI={os.environ['CI']}: {why}", pytrace=False)
         pytest.skip(f"firmware simavr tests skipped: {why}")
 
 
