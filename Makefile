@@ -4,8 +4,9 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed-stamp
 TEST_STAMP := $(VENV)/.test-installed-stamp
+MUTATION_STAMP := $(VENV)/.mutation-installed-stamp
 
-.PHONY: demo test lint pytest firmware-test system-deps bench clean
+.PHONY: demo test lint pytest firmware-test system-deps bench mutation clean
 
 # The demo needs only the core; the tests also need the linters, the peer filters, MediaPipe, OpenNI's bindings,
 # the URDF loader and the network stations' Zenoh and cryptography.
@@ -41,5 +42,17 @@ pytest: $(TEST_STAMP)
 bench: $(TEST_STAMP)
 	$(BIN)/python bench/pipeline.py
 
+$(MUTATION_STAMP): $(TEST_STAMP)
+	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,mutation]'
+	touch $@
+
+# Mutation testing of the core modules ([tool.mutmut] in pyproject.toml), then docs/mutation.md from the
+# results. Slow (thousands of mutants, most of an hour per thousand on two busy cores), so not in `make test`;
+# results are kept in mutants/ and reused. MUTANTS='telearm.servo.*' runs only some; JOBS sets the workers.
+JOBS ?= 2
+mutation: $(MUTATION_STAMP)
+	$(BIN)/mutmut run --max-children $(JOBS) $(MUTANTS)
+	$(BIN)/python scripts/mutation_report.py
+
 clean:
-	rm -rf $(VENV) build report
+	rm -rf $(VENV) build report mutants
