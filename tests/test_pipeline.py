@@ -7,7 +7,7 @@ import pytest
 
 from telearm.angles import PAPER_CHANNELS
 from telearm.filters import make_filter
-from telearm.pipeline import HOLDING, IDLE, RESTING, TRACKING, Pipeline, run_live
+from telearm.pipeline import HOLDING, IDLE, RESTING, TRACKING, FrameResult, LiveSummary, Pipeline, run_live
 from telearm.protocols.telearm_ascii import LineParser
 from telearm.servo import parse_robot
 from telearm.skeleton import CANONICAL, CANONICAL_JOINTS, Skeleton, SkeletonSequence
@@ -229,3 +229,146 @@ def test_robot_needs_its_channels() -> None:
     robot = parse_robot({"servo": [{"id": 1, "angle": "right.wrist_roll"}]})
     with pytest.raises(ValueError, match=r"right\.wrist_roll"):
         Pipeline(PaperVectorizer(), make_filter("none"), robot)
+
+
+def _mixed_stream() -> SkeletonSequence:
+    """10 tracked frames, 20 with the left arm lost (it holds, then rests after 0.5 s), 5 tracked again."""
+    frames = []
+    for i in range(35):
+        sk = pose(i / 30, i / 10)
+        if 10 <= i < 30:
+            for j in ("ElbowLeft", "WristLeft"):
+                sk.confidence[CANONICAL.index(j)] = 0.0
+        frames.append(sk)
+    return SkeletonSequence.from_frames(frames)
+
+
+def test_counters_count_every_frame_held_rested_and_clamped_servo_live_and_batch() -> None:
+    robot = parse_robot(
+        {
+            "safety": {"rest_after_s": 0.5, "rest_speed": 20.0},
+            "defaults": {"speed": 200.0},
+            "servo": [{"id": i + 1, "angle": ch, "rest": 90.0, "limits": [0.0, 180.0] if i else [90.0, 91.0]}
+                      for i, ch in enumerate(PAPER_CHANNELS)],
+        }
+    )  # fmt: skip
+    seq = _mixed_stream()
+    live = Pipeline(PaperVectorizer(), make_filter("none"), robot)
+    results = [live.process(sk) for sk in seq]
+    batch = Pipeline(PaperVectorizer(), make_filter("none"), robot).run_batch(seq)
+    left = [r.states[4:] for r in results]
+    held = sum(s.count(HOLDING) for s in left)
+    rested = sum(s.count(RESTING) for s in left)
+    # the left arm's 4 servos, lost 20 frames (29/30 - 9/30 = 0.67 s): hold 14 frames, then rest 6
+    assert (held, rested) == (4 * 14, 4 * 6)
+    clamped = sum(r.clamped for r in results)
+    assert clamped == 35  # servo 1's 1-degree range clamps it on every frame; it is always tracked
+    for counters in (live.safety.counters, batch.counters):
+        assert (counters.frames, counters.held, counters.rested, counters.clamped) == (35, held, rested, clamped)
+        assert counters.bad_frames == 0
+    assert batch.states == [r.states for r in results]
+    # While the left arm rests, the right arm keeps its own speed: the rest speed is only for the resting.
+    resting = next(r for r in results if r.states[4] == RESTING)
+    assert [c.speed for c in resting.commands] == [200.0] * 4 + [20.0] * 4
+    np.testing.assert_array_equal(batch.speeds, [[c.speed for c in r.commands] for r in results])
+
+
+def test_batch_result_carries_what_the_live_frames_carry() -> None:
+    seq = recording(20)
+    batch = pipeline().run_batch(seq)
+    live = pipeline()
+    for i, sk in enumerate(seq):
+        r = live.process(sk)
+        assert r.timestamp == sk.timestamp == r.raw.timestamp
+        np.testing.assert_array_equal(r.raw.values, batch.raw.values[i])
+        np.testing.assert_array_equal(r.raw.confidence, batch.raw.confidence[i])
+        np.testing.assert_array_equal(r.filtered, batch.filtered.values[i])
+        np.testing.assert_array_equal(r.servo, batch.servo[i])
+    assert batch.servo_ids == tuple(range(1, 9)) and batch.servo.dtype == np.float64
+
+
+def test_nothing_to_send_is_no_bytes_live_and_batch() -> None:
+    lost = pose(0.0)
+    lost.confidence[:] = 0.0
+    frames = [Skeleton(i / 30, lost.positions, lost.confidence, CANONICAL) for i in (0, 1, 2)]
+    seq = SkeletonSequence.from_frames(frames)
+    batch = pipeline().run_batch(seq)
+    assert batch.data == [b"", b"", b""] and np.all(np.isnan(batch.servo))
+    r = pipeline().process(seq[0])
+    assert r.data == b"" and r.commands == () and r.states == (IDLE,) * 8
+
+
+@pytest.mark.parametrize("checksum", [False, True])
+def test_the_robot_file_checksum_reaches_every_line(checksum: bool) -> None:
+    from telearm.protocols.telearm_ascii import encode_batch
+
+    robot = parse_robot({"robot": {"checksum": checksum}, "servo": [{"id": 1, "angle": "right.alpha"}]})
+    p = Pipeline(PaperVectorizer(), make_filter("none"), robot)
+    r = p.process(pose(0.0))
+    assert r.data == encode_batch(r.commands, checksum)
+    assert p.run_batch(recording(3)).data[0] == encode_batch(r.commands, checksum)
+    assert p.shutdown_bytes() == encode_batch(p.safety.rest_commands(), checksum)
+    assert (b"*" in r.data) == checksum
+
+
+def test_a_given_encoder_is_used_for_every_line() -> None:
+    calls: list[int] = []
+
+    def encode(commands, checksum: bool) -> bytes:  # type: ignore[no-untyped-def]
+        calls.append(len(commands))
+        return b"%d\n" % len(commands)
+
+    p = Pipeline(PaperVectorizer(), make_filter("none"), ROBOT, encode=encode)
+    assert p.process(pose(0.0)).data == b"8\n" and p.shutdown_bytes() == b"8\n" and calls == [8, 8]
+
+
+@pytest.mark.parametrize("filter_name", ["paper-lkf", "one-euro", "telearm", "kalman"])
+def test_live_and_batch_agree_for_filters_that_use_time_on_irregular_frames(filter_name: str) -> None:
+    rng = np.random.default_rng(7)
+    t = np.cumsum(rng.uniform(0.01, 0.08, 40))
+    seq = SkeletonSequence.from_frames([pose(float(ti), i / 7) for i, ti in enumerate(t)])
+    batch = pipeline(filter_name).run_batch(seq)
+    live = pipeline(filter_name)
+    filtered = np.array([live.process(sk).filtered for sk in seq])
+    np.testing.assert_allclose(filtered, batch.filtered.values, rtol=0, atol=1e-9)
+    # and time matters to them: the same frames at twice the rate filter differently
+    faster = SkeletonSequence(seq.timestamps / 2, seq.positions, seq.confidence, seq.joint_set)
+    if filter_name != "paper-lkf":  # the paper's LKF counts frames, not seconds
+        assert np.max(np.abs(pipeline(filter_name).run_batch(faster).filtered.values - filtered)) > 1e-3
+
+
+def test_bad_frames_are_counted_one_by_one() -> None:
+    p = Pipeline(Exploding(), make_filter("none"), ROBOT)
+    for i in range(3):
+        bad = pose(i / 30)
+        bad.positions[0, 0] = 123.0
+        p.process(bad)
+    assert p.safety.counters.bad_frames == 3 and p.safety.counters.frames == 3
+
+
+def test_live_summary_counts_frames_bytes_time_and_servo_range() -> None:
+    sent: list[bytes] = []
+
+    class Sink:
+        def write(self, data: bytes) -> None:
+            sent.append(data)
+
+    ticks = iter(range(1000))
+    seen: list[tuple[float, int]] = []
+    seq = _mixed_stream()
+    reference = pipeline("none")
+    ref = [reference.process(sk) for sk in seq]
+
+    def on_frame(r: FrameResult, s: LiveSummary) -> None:
+        seen.append((r.timestamp, s.frames))
+
+    summary = run_live(pipeline("none"), iter(seq), Sink(), on_frame=on_frame, clock=lambda: float(next(ticks)))
+    assert sent[:-1] == [r.data for r in ref] and summary.bytes_sent == sum(map(len, sent))
+    assert summary.frames == 35 and summary.tracked_frames == 35  # the right arm is tracked throughout
+    assert summary.cost_s == [1.0] * 35  # one clock tick between a frame's arrival and its bytes
+    assert (summary.first_t, summary.last_t) == (seq.timestamps[0], seq.timestamps[-1])
+    assert seen == [(float(seq.timestamps[i]), i + 1) for i in range(35)]
+    servo = np.array([r.servo for r in ref])
+    np.testing.assert_array_equal(summary.min_servo, np.nanmin(servo, axis=0))
+    np.testing.assert_array_equal(summary.max_servo, np.nanmax(servo, axis=0))
+    assert summary.counters.frames == 35 and summary.counters.rested == 4 * 6
