@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from telearm.angles import PAPER_CHANNELS
-from telearm.servo import RobotFileError, ServoMap, load_robot, parse_robot, processing_map
+from telearm.servo import RobotFileError, ServoMap, ServoSpec, load_robot, parse_robot, processing_map
 
 ROOT = Path(__file__).parents[1]
 
@@ -178,3 +178,118 @@ def test_joint_drive_defaults_come_from_the_defaults_table():
                                                                   "joint": "right.j2"}],
     })  # fmt: skip
     assert [(s.joint_zero, s.joint_scale) for s in robot.servos] == [(180.0, -1.0), (180.0, 2.0)]
+def _servo(**keys: object) -> dict[str, object]:
+    return {"id": 1, "angle": "a"} | keys
+
+
+def test_every_servo_key_and_default_reaches_the_spec() -> None:
+    robot = parse_robot(
+        {
+            "robot": {"name": "arm", "baud": 57600, "checksum": True, "protocol": "ssc32"},
+            "safety": {"rest_after_s": 0.25, "rest_speed": 12.5},
+            "defaults": {"input_range": [10, 170], "servo_range": [20, 160], "limits": [5, 175], "invert": True,
+                         "trim": -2.5, "speed": 45, "rest": 80, "pulse_range_us": [600, 2400]},
+            "servo": [
+                _servo(),
+                _servo(id=2, name="elbow", input_range=[0, 90], servo_range=[0, 90], limits=[1, 179], invert=False,
+                       trim=1.5, speed=0, rest=100, pulse_range_us=[1000, 2000]),
+            ],
+        },
+        file="robots/arm.toml",
+    )
+    first, second = robot.servos
+    assert (robot.name, robot.baud, robot.checksum, robot.protocol) == ("arm", 57600, True, "ssc32")
+    assert (robot.rest_after_s, robot.rest_speed, robot.source) == (0.25, 12.5, "robots/arm.toml")
+    assert first == ServoSpec(1, "servo 1", "a", (10.0, 170.0), (20.0, 160.0), (5.0, 175.0), True, -2.5, 45.0,
+                              80.0, (600.0, 2400.0))  # fmt: skip
+    assert second == ServoSpec(2, "elbow", "a", (0.0, 90.0), (0.0, 90.0), (1.0, 179.0), False, 1.5, 0.0, 100.0,
+                               (1000.0, 2000.0))  # fmt: skip
+
+
+def test_what_a_bare_robot_file_means() -> None:
+    robot = parse_robot({"servo": [_servo()]}, file="robots/tiny.toml")
+    assert robot.name == "tiny" and robot.protocol == "telearm-ascii" and robot.baud == 115200
+    assert not robot.checksum and (robot.rest_after_s, robot.rest_speed) == (1.0, 30.0)
+    assert robot.servos[0] == ServoSpec(1, "servo 1", "a")
+    assert ServoSpec(1, "s", "a") == ServoSpec(
+        1, "s", "a", (0.0, 180.0), (0.0, 180.0), (0.0, 180.0), False, 0.0, 120.0, 90.0, (500.0, 2500.0)
+    )
+
+
+def test_pulse_width_is_linear_over_the_servos_own_range() -> None:
+    spec = ServoSpec(1, "s", "a", pulse_range_us=(1000.0, 2000.0))
+    assert [spec.pulse_us(a) for a in (0.0, 45.0, 90.0, 180.0)] == [1000.0, 1250.0, 1500.0, 2000.0]
+    robot = parse_robot({"servo": [_servo(pulse_range_us=[1000, 2000]), _servo(id=2)]})
+    m = ServoMap(robot, ("a",))
+    np.testing.assert_allclose(m.pulses(np.array([45.0, 45.0])), [1250.0, 1000.0])
+    (c1, c2) = m.commands(np.array([45.0, 45.0]), np.array([90.0, 36.0]))
+    assert (c1.servo_id, c1.angle, c1.pulse_us, c1.speed, c1.speed_us_per_s) == (1, 45.0, 1250.0, 90.0, 500.0)
+    assert (c2.servo_id, c2.pulse_us, c2.speed, c2.speed_us_per_s) == (2, 1000.0, 36.0, 400.0)
+    c1, c2 = m.commands(np.array([0.0, 180.0]))  # the servos' own speeds by default
+    assert (c1.speed, c2.speed, c2.pulse_us) == (120.0, 120.0, 2500.0)
+
+
+def test_servo_map_follows_channel_names_not_positions() -> None:
+    robot = parse_robot({"servo": [_servo(angle="b"), _servo(id=7, angle="a", rest=10)]})
+    m = ServoMap(robot, ("a", "b"))
+    assert m.columns.tolist() == [1, 0] and m.ids.tolist() == [1, 7] and m.rest.tolist() == [90.0, 10.0]
+    deg, _ = m.apply(np.array([30.0, 60.0]))
+    assert deg.tolist() == [60.0, 30.0]
+    with pytest.raises(ValueError, match=r"robot r needs angle channels \['c'\], not among \('a', 'b'\)"):
+        ServoMap(parse_robot({"servo": [_servo(angle="c")]}, file="r.toml"), ("a", "b"))
+
+
+@pytest.mark.parametrize(
+    "servo",
+    [_servo(id=0), _servo(id=99), _servo(speed=0), _servo(speed=1000), _servo(limits=[0, 180], rest=0),
+     _servo(limits=[10, 20], rest=20), _servo(limits=[0, 0.5], rest=0.25), _servo(input_range=[180, 0])],
+)  # fmt: skip
+def test_edge_values_are_accepted(servo: dict[str, object]) -> None:
+    assert len(parse_robot({"servo": [servo]}).servos) == 1
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"servo": []}, "expected one or more [[servo]] tables"),
+        ({"servo": {"id": 1}}, "expected one or more [[servo]] tables"),
+        ({"servo": [_servo(id=100)]}, "servo #1: 'id' must be an integer 0..99 (protocol v1)"),
+        ({"servo": [_servo(id=-1)]}, "servo #1: 'id' must be an integer 0..99"),
+        ({"servo": [_servo(id="1")]}, "servo #1: 'id' must be an integer 0..99"),
+        ({"servo": [_servo(), _servo(id=2, angle=3)]}, "servo #2: 'angle' must name an angle channel"),
+        ({"servo": [_servo(speed=1000.5)]}, "servo #1: 'speed' must be 0..1000 deg/s (protocol v1)"),
+        ({"servo": [_servo(speed=-1)]}, "servo #1: 'speed' must be 0..1000 deg/s"),
+        ({"servo": [_servo(trim=True)]}, "servo #1: 'trim' must be a number, got True"),
+        ({"servo": [_servo(rest=float("nan"))]}, "servo #1: 'rest' must be a number, got nan"),
+        ({"servo": [_servo(limits=[10, 10], rest=10)]}, "servo #1: 'limits' must satisfy 0 <= low < high <= 180"),
+        ({"servo": [_servo(limits=[-1, 90], rest=10)]}, "'limits' must satisfy 0 <= low < high <= 180"),
+        ({"servo": [_servo(limits=[10, 20], rest=20.5)]}, "'rest' 20.5 is outside its limits (10.0, 20.0)"),
+        ({"servo": [_servo(limits=[10, 20], rest=9.5)]}, "'rest' 9.5 is outside its limits (10.0, 20.0)"),
+        ({"servo": [_servo(input_range=[5, 5])]}, "servo #1: 'input_range' must not be empty"),
+        ({"servo": [_servo(servo_range=[0, 90, 180])]},
+         "servo #1: 'servo_range' must be a pair of numbers [low, high], got [0, 90, 180]"),
+        ({"servo": [_servo(pulse_range_us=[500, float("inf")])]}, "'pulse_range_us' must be a pair of numbers"),
+        ({"servo": [_servo(limits="0..180")]}, "'limits' must be a pair of numbers [low, high], got '0..180'"),
+        ({"servo": [_servo(input_range=[0, "90"])]}, "'input_range' must be a pair of numbers"),
+        ({"robot": {"protocol": "dynamixel"}, "servo": [_servo()]},
+         "[robot]: 'protocol' must be one of telearm-ascii, "),
+        ({"safety": {"rest_after_s": "1s"}, "servo": [_servo()]}, "[safety]: 'rest_after_s' must be a number"),
+        ({"safety": {"rest_speed": None}, "servo": [_servo()]}, "[safety]: 'rest_speed' must be a number"),
+        ({"defaults": {"speed": "fast"}, "servo": [_servo()]}, "servo #1: 'speed' must be a number, got 'fast'"),
+    ],
+)  # fmt: skip
+def test_robot_file_errors_say_where_and_what(data: dict[str, object], message: str) -> None:
+    with pytest.raises(RobotFileError) as e:
+        parse_robot(data, file="robots/x.toml")
+    assert str(e.value).startswith("robots/x.toml: ") and message in str(e.value)
+
+
+def test_missing_robot_file_is_named(tmp_path: Path) -> None:
+    with pytest.raises(RobotFileError, match=r"^/.*/nothing\.toml: no such robot file$"):
+        load_robot(tmp_path / "nothing.toml")
+
+
+def test_robot_file_is_read_as_utf8(tmp_path: Path) -> None:
+    p = tmp_path / "r.toml"
+    p.write_bytes('[robot]\nname = "bras été"\n[[servo]]\nid = 1\nangle = "a"\n'.encode())
+    assert load_robot(p).name == "bras été"
