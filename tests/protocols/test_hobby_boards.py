@@ -46,3 +46,37 @@ def test_robot_file_picks_the_protocol() -> None:
         parse_robot({"robot": {"protocol": "dynamixel"}, "servo": [{"id": 0, "angle": "a"}]})
     with pytest.raises(ValueError):
         make_protocol("dynamixel")
+
+
+def test_maestro_ranges_are_its_channels_and_14_bit_values() -> None:
+    top = (1 << 14) - 1
+    assert set_target(0, 0.0) == bytes([0x84, 0, 0, 0])
+    assert set_target(23, top / 4) == bytes([0x84, 23, 0x7F, 0x7F])  # the largest target on the last channel
+    assert set_speed(0, 0) == bytes([0x87, 0, 0, 0]) and set_speed(1, top) == bytes([0x87, 1, 0x7F, 0x7F])
+    for channel, pulse in ((24, 1500.0), (-1, 1500.0), (0, (top + 1) / 4), (0, -0.25)):
+        with pytest.raises(ValueError, match=rf"^Maestro target {pulse} us on channel {channel} is out of range$"):
+            set_target(channel, pulse)
+    for units in (-1, top + 1):
+        with pytest.raises(ValueError, match=rf"^Maestro speed {units} out of range$"):
+            set_speed(0, units)
+
+
+def test_maestro_sends_each_changed_speed_once_per_channel_in_one_frame() -> None:
+    enc = Maestro().encode
+    two = [ServoCommand(1, 0.0, 1000.0, 0.0, 2500.0), ServoCommand(2, 0.0, 2000.0, 0.0, 0.0)]
+    first = bytes([0x87, 1, 100, 0, 0x84, 1, 0x20, 0x1F])  # 2500 us/s = 100 units; 1000 us = 4000 quarters
+    assert enc(two) == first + bytes([0x87, 2, 0, 0, 0x84, 2, 0x40, 0x3E])
+    with pytest.raises(ValueError, match=r"^the Maestro compact protocol is used without CRC$"):
+        enc(two, True)
+
+
+def test_ssc32_channels_speeds_and_no_checksum() -> None:
+    assert encode_group([ServoCommand(31, 0.0, 2500.0, 0.0, 1.0)]) == b"#31P2500S1\r"
+    assert encode_group([ServoCommand(0, 0.0, 500.0, 0.0, 1.4)]) == b"#0P500S1\r"
+    assert encode_group([ServoCommand(0, 0.0, 500.0, 0.0, 0.4)]) == b"#0P500S1\r"  # a slow speed stays a limit
+    assert encode_group([ServoCommand(0, 0.0, 500.0, 0.0, 2.0)]) == b"#0P500S2\r"
+    for channel in (32, -1):
+        with pytest.raises(ValueError, match=rf"^SSC-32 channel {channel} outside 0\.\.31$"):
+            encode_group([ServoCommand(channel, 0.0, 1500.0, 0.0, 0.0)])
+    with pytest.raises(ValueError, match=r"^the SSC-32 protocol has no checksum$"):
+        encode_group([ServoCommand(0, 0.0, 1500.0, 0.0, 0.0)], True)
