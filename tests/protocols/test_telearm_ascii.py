@@ -101,3 +101,102 @@ def test_parse_replies() -> None:
     ]
     with pytest.raises(ValueError):
         parse_reply("HELLO")
+
+
+def _cs(body: bytes) -> bytes:
+    return b"%02X" % checksum(body)
+
+
+@pytest.mark.parametrize(
+    ("line", "expected"),
+    [
+        (b"<1,180.0,1000>", "moves 1"),
+        (b" <1,90.0,10>\t<2,0,0> ", "moves 2"),  # blanks and tabs between frames
+        (b"<1,90.0,10*" + _cs(b"1,90.0,10").lower() + b">", "moves 1"),  # either case of hex
+        (b"<?>", "status"),
+        (b"<V>", "version"),
+        (b"<X>", "detach all"),
+        (b"<X,3><X,4>", "detach 3 4"),
+        (b"<W,60000>", "watchdog 60000"),
+        (b"<W,0>", "watchdog 0"),
+        (b"<1,90.0>", "SYNTAX"),
+        (b"<1>", "SYNTAX"),
+        (b"<1,90.0,10,5>", "SYNTAX"),
+        (b"<100,90.0,10>", "SYNTAX"),  # ids have 1..2 digits
+        (b"<1,1000.0,10>", "SYNTAX"),  # angles 1..3 digits
+        (b"<1,90.0,12345>", "SYNTAX"),  # speeds 1..4 digits
+        (b"<W,123456>", "SYNTAX"),  # watchdog 1..5 digits
+        (b"<1,90.05,10>", "SYNTAX"),
+        (b"<1,90,1.5>", "SYNTAX"),  # a speed has no decimals
+        (b"<X,>", "SYNTAX"),
+        (b"<X1>", "SYNTAX"),
+        (b"<X,123>", "SYNTAX"),
+        (b"<1,90.0,10<2,90.0,10>", "SYNTAX"),
+        (b"<1,90.0,10", "SYNTAX"),  # the LF came inside a frame
+        (b"1,90.0,10", "SYNTAX"),
+        (b"<1,90.0,10*4>", "SYNTAX"),
+        (b"<1,90.0,10*GG>", "SYNTAX"),
+        (b"<1,90.0,10*" + _cs(b"1,90.0,10") + b"*00>", "SYNTAX"),
+        (b"<?><1,90.0,10>", "SYNTAX"),  # a status query stands alone
+        (b"<9,90.0,10>", "ID"),
+        (b"<X,9>", "ID"),
+        (b"<9>", "ID"),  # the id is checked as soon as it ends
+        (b"<1,180.1,10>", "RANGE"),
+        (b"<1,90.0,1001>", "RANGE"),
+        (b"<W,60001>", "RANGE"),
+        (b"<1,90.0,10*00>", "CHECKSUM"),
+    ],
+)
+def test_parser_accepts_the_grammar_and_names_the_first_error(line: bytes, expected: str) -> None:
+    (got,) = LineParser(IDS).feed(line + b"\n")
+    if got.error is not None:
+        assert got.error == expected
+        return
+    if expected.startswith("moves"):
+        assert len(got.moves) == int(expected.split()[1]) and got.moves[0].servo_id == 1
+    elif expected == "status":
+        assert got.status and not got.version and got.moves == ()
+    elif expected == "version":
+        assert got.version and not got.status
+    elif expected.startswith("detach"):
+        assert got.detach == (() if expected == "detach all" else (3, 4))
+    else:
+        assert got.watchdog_ms == int(expected.split()[1])
+    assert expected[0].islower(), f"expected {expected}, the line was accepted"
+
+
+def test_a_line_cut_at_the_limit_reports_the_first_error_in_byte_order() -> None:
+    from telearm.protocols.telearm_ascii import MAX_LINE
+
+    long_good = b"<1,90.0,10>" * (MAX_LINE // 11 + 2)
+    (line,) = LineParser(IDS).feed(long_good + b"\n")
+    assert line.error == "FULL"  # the 17th frame ends long before the 255th byte
+    bad_inside = b"<1,90.0,10>" * 3 + b"<1,9a" + b"0" * MAX_LINE
+    (line,) = LineParser(IDS).feed(bad_inside + b"\n")
+    assert line.error == "SYNTAX"  # the 'a' comes before the length runs out
+    cut_frame = b"<1,90.0,10>" * 3 + b"<1," + b"9" * MAX_LINE
+    (line,) = LineParser(IDS).feed(cut_frame + b"\n")
+    assert line.error == "LENGTH"  # nothing wrong before the cut
+
+
+def test_encoders_refuse_what_the_controller_would_and_default_to_no_checksum() -> None:
+    from telearm.protocols.telearm_ascii import MAX_FRAMES, encode_watchdog
+
+    assert encode_move(0, 0.0, 0) == b"<0,0.0,0>" and encode_move(99, 180.0, 1000) == b"<99,180.0,1000>"
+    assert encode_watchdog(0) == b"<W,0>\n" and encode_watchdog(60000) == b"<W,60000>\n"
+    assert encode_watchdog(250, True) == b"<W,250*" + _cs(b"W,250") + b">\n"
+    assert encode_status() == b"<?>\n" and encode_status(True) == b"<?*3F>\n"
+    assert encode_detach(3, True) == b"<X,3*" + _cs(b"X,3") + b">\n"
+    for bad, message in [((100, 90.0, 10), "servo id 100 outside 0..99"), ((-1, 90.0, 10), "servo id -1"),
+                         ((1, 180.06, 10), "angle 180.06 outside 0.0..180.0"),
+                         ((1, 90.0, 1000.6), "speed 1000.6 outside 0..1000")]:  # fmt: skip
+        with pytest.raises(ValueError, match=f"^{message}"):
+            encode_move(*bad)
+    for ms in (-1, 60001):
+        with pytest.raises(ValueError, match=rf"^watchdog {ms} ms outside 0\.\.60000$"):
+            encode_watchdog(ms)
+    cmds = [ServoCommand(1, 90.0, 1500.0, 10.0)] * MAX_FRAMES
+    assert encode_batch(cmds).count(b"<") == MAX_FRAMES
+    with pytest.raises(ValueError, match=rf"^at most {MAX_FRAMES} commands per line, got {MAX_FRAMES + 1}$"):
+        encode_batch([*cmds, cmds[0]])
+    assert b"*" not in encode_batch(cmds[:1])
