@@ -321,3 +321,91 @@ def test_projection_vectors_give_the_angles_and_stay_continuous_through_a_flip()
     beta = PAPER_CHANNELS.index("right.beta")
     assert abs(values[0, beta] - values[-1, beta]) > 170.0  # the angle flips ...
     assert np.abs(np.diff(vec[:, beta], axis=0)).max() < 0.02  # ... the vector does not jump
+
+
+def test_angle_between_is_processings_angle_between_for_any_two_vectors() -> None:
+    cases = [((1, 0), (0, 1), 90.0), ((1, 1), (1, 0), 45.0), ((3, 4), (-4, 3), 90.0), ((1, 0), (-1, 0), 180.0),
+             ((2, 0), (5, 5), 45.0), ((0, -2), (1, -1), 45.0), ((1, np.sqrt(3)), (3, 0), 60.0)]  # fmt: skip
+    for a, b, deg in cases:
+        assert angle_between(np.array(a, float), np.array(b, float)) == pytest.approx(deg), (a, b)
+        assert angle_between(np.array(b, float), np.array(a, float)) == pytest.approx(deg), (b, a)
+    assert np.isnan(angle_between(np.zeros(2), np.array([1.0, 0.0])))
+    assert np.isnan(angle_between(np.array([1.0, 0.0]), np.zeros(2)))
+
+
+def test_a_degenerate_skeleton_gives_nan_quietly() -> None:
+    """The live loop must not spam warnings: zero-length segments and torsos are NaN, not RuntimeWarnings."""
+    import warnings
+
+    pos, conf = body(fore_r=(0.0, 0.0, 0.0))  # wrist on the elbow
+    flat, _ = body()
+    flat[CANONICAL.index("ShoulderLeft")] = flat[CANONICAL.index("ShoulderRight")]  # no shoulder line
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        v, c = angles(pos, conf)
+        assert np.all(np.isnan(v[2:4])) and np.all(c[2:4] == 0.0) and np.all(np.isfinite(v[:2]))
+        v, _ = angles(flat, conf)
+        assert np.all(np.isnan(v))
+        _, w = GEO.compute(pos, conf, CANONICAL)
+        assert np.all(np.isfinite(w[:2]))
+
+
+def test_frame_is_compute_on_one_skeleton() -> None:
+    from telearm.skeleton import Skeleton
+
+    pos, conf = body(arm_r=(0.1, -0.2, -0.15))
+    conf[CANONICAL.index("WristLeft")] = 0.5
+    va = PaperVectorizer()
+    a = va.frame(Skeleton(2.5, pos, conf, CANONICAL))
+    v, c = va.compute(pos, conf, CANONICAL)
+    assert a.timestamp == 2.5 and a.channels == PAPER_CHANNELS
+    np.testing.assert_array_equal(a.values, v)
+    np.testing.assert_array_equal(a.confidence, c)
+
+
+def test_make_vectorizer_names() -> None:
+    from telearm.vectorize import make_vectorizer
+
+    assert make_vectorizer() == PaperVectorizer()
+    assert make_vectorizer("paper-geo") == PaperVectorizer(geometric_confidence=True)
+    assert make_vectorizer("paper", compensate_rotation=False) == PaperVectorizer(compensate_rotation=False)
+    with pytest.raises(ValueError, match=r"^unknown vectorizer 'vibe'; known: paper, paper-geo$"):
+        make_vectorizer("vibe")
+
+
+def test_a_joint_set_seen_for_the_first_time_is_mapped_by_name() -> None:
+    """Plans are cached per joint set: fresh sets (new names) make sure the mapping itself is what is tested."""
+    from uuid import uuid4
+
+    from telearm.skeleton import JointSet
+
+    pos, conf = body(arm_r=(0.1, -0.2, -0.15), fore_r=(0.0, 0.1, -0.2), fore_l=(0.05, -0.2, -0.1))
+    ref, _ = angles(pos, conf)
+    order = list(reversed(CANONICAL_JOINTS))  # every joint in another column
+    fresh = JointSet(f"reversed-{uuid4()}", tuple(order), {n: n for n in order})
+    v, c = angles(pos[[CANONICAL.index(n) for n in order]], None, fresh)
+    np.testing.assert_allclose(v, ref, atol=1e-9)
+    assert np.all(c == 1.0)
+    # no wrist: the forearm ends at the hand
+    names = tuple(n for n in order if not n.startswith("Wrist"))
+    no_wrist = JointSet(f"no-wrist-{uuid4()}", names, {n: n for n in names})
+    sub = np.stack([pos[CANONICAL.index({"HandRight": "WristRight", "HandLeft": "WristLeft"}.get(n, n))]
+                    for n in names])  # fmt: skip
+    v, c = angles(sub, None, no_wrist)
+    np.testing.assert_allclose(v, ref, atol=1e-9)
+    # no spine (BlazePose-like): the torso axis from mid-shoulders over mid-hips, same angles here
+    no_spine_names = tuple(n for n in order if not n.startswith("Spine"))
+    no_spine = JointSet(f"no-spine-{uuid4()}", no_spine_names, {n: n for n in no_spine_names})
+    v, c = angles(pos[[CANONICAL.index(n) for n in no_spine_names]], None, no_spine)
+    np.testing.assert_allclose(v, ref, atol=1e-6)
+    assert np.all(c == 1.0)
+    # one spine joint is not a spine: a set without SpineBase also takes the axis from the hips
+    half = tuple(n for n in order if n != "SpineBase")
+    half_spine = JointSet(f"half-spine-{uuid4()}", half, {n: n for n in half})
+    v, _ = angles(pos[[CANONICAL.index(n) for n in half]], None, half_spine)
+    np.testing.assert_allclose(v, ref, atol=1e-6)
+    # a set without the arms' joints cannot give those angles
+    torso = tuple(n for n in order if not n.startswith(("Elbow", "Wrist", "Hand")))
+    arms_missing = JointSet(f"torso-{uuid4()}", torso, {n: n for n in torso})
+    v, c = angles(pos[[CANONICAL.index(n) for n in torso]], None, arms_missing)
+    assert np.all(np.isnan(v)) and np.all(c == 0.0)
