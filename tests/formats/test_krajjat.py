@@ -84,3 +84,45 @@ def test_time_must_increase_and_file_must_not_be_empty(tmp_path: Path) -> None:
         read_krajjat(p)
     with pytest.raises(FormatError, match=r"seq\.tsv line 4: expected at least one row of numbers, found no rows"):
         read_krajjat(_write(tmp_path, [COLS]))
+
+
+HEADER = "Timestamp then 3 columns <Joint>_X, <Joint>_Y, <Joint>_Z per joint"
+
+
+@pytest.mark.parametrize(
+    ("lines", "where", "expected", "found"),
+    [
+        ([], "line 1", "key<TAB>value header lines then a Timestamp table", "an empty file"),
+        (["FrameID\t1", "0.0\t1\t2\t3"], "lines 1-4", "a table header line starting with 'Timestamp<TAB>'",
+         "none"),
+        (["Timestamp\tHead_X\tHead_Y"], "line 3", HEADER, "3 columns"),
+        (["Timestamp"], "line 3", HEADER, "1 columns"),
+        (["Timestamp\t\tHead_X\tHead_Y\tHead_Z"], "line 3", HEADER, "5 columns"),  # an empty cell
+        ([COLS.replace("HandLeft_Y", "HandLeft_Q")], "line 3 column 5", "HandLeft_X, HandLeft_Y, HandLeft_Z",
+         "HandLeft_X, HandLeft_Q, HandLeft_Z"),
+        (["Timestamp\tHand_Left_X\tHand_Left_Y\tHand_Left_Z"], "line 3 column 2", "a Kinect v2 joint name",
+         "'Hand_Left'"),
+        ([COLS.replace("HandLeft", "Head")], "line 3 column 5", "each joint once", "Head again"),
+        ([COLS], "line 4", "at least one row of numbers", "no rows"),
+        ([COLS, "0.0\t1\t2\t3\t4"], "line 4", "7 values (Timestamp then 2 joints x X Y Z)", "5"),
+        ([COLS, "0.2\t1\t2\t3\t4\t5\t6", "0.1\t1\t2\t3\t4\t5\t6"], "line 5",
+         "a timestamp later than the previous one (0.2)", "0.1"),
+    ],
+)  # fmt: skip
+def test_every_error_names_file_place_expectation_and_finding(
+    tmp_path: Path, lines: list[str], where: str, expected: str, found: str
+) -> None:
+    path = tmp_path / "seq.tsv"
+    path.write_text("\n".join(["FrameID\t1", "Date recording\t2024", *lines]) if lines else "")
+    with pytest.raises(FormatError) as e:
+        read_krajjat(path)
+    assert (e.value.path, e.value.where, e.value.expected, e.value.found) == (str(path), where, expected, found)
+    assert str(e.value) == f"{path} {where}: expected {expected}, found {found}"
+
+
+def test_the_joint_set_is_the_files_own_joints_in_order(tmp_path: Path) -> None:
+    seq = read_krajjat(_write(tmp_path, [COLS, "0.0\t0\t0\t0\t4\t5\t6"]))
+    assert seq.joint_set.name == "kinect_v2_krajjat" and seq.joint_set.names == ("Head", "HandLeft")
+    assert dict(seq.joint_set.canonical) == {"Head": "Head", "HandLeft": "HandLeft"}
+    assert seq.confidence.dtype == np.float64 and seq.confidence.tolist() == [[0.0, 1.0]]  # all-zero: untracked
+    assert seq.source == str(tmp_path / "seq.tsv")
