@@ -97,3 +97,58 @@ def test_broken_files(tmp_path: Path) -> None:
     text.write_text("hello\n")
     with pytest.raises(FormatError, match=r"notmat\.mat header: expected a MATLAB \.mat file"):
         read_dhp19(text)
+
+
+def _full(**fields: np.ndarray) -> dict[str, np.ndarray]:
+    return _good() | fields
+
+
+@pytest.mark.parametrize(
+    ("content", "where", "expected", "found"),
+    [
+        ({"POS": _good(), "XYZ": np.zeros(2)}, "variable XYZPOS", "a struct XYZPOS with 13 joint fields",
+         "POS, XYZ"),
+        ({"XYZPOS": np.zeros((2, 3))}, "variable XYZPOS", "a 1x1 struct of joint fields", "float64 (2, 3)"),
+        ({"XYZPOS": _full(tail=np.zeros((4, 3)))}, "XYZPOS.tail", "one of the joints " + ", ".join(DHP19_NAMES),
+         "tail"),
+        ({"XYZPOS": {k: v for k, v in _good().items() if k != "kneeL"}}, "variable XYZPOS",
+         "a field for each of the 13 joints", "no field kneeL"),
+        ({"XYZPOS": _full(elbowR=np.zeros((4, 2)))}, "XYZPOS.elbowR", "a (frames, 3) numeric array",
+         "float64 (4, 2)"),
+        ({"XYZPOS": _full(elbowR=np.array(["abc", "def", "ghi"]))}, "XYZPOS.elbowR", "a (frames, 3) numeric array",
+         "<U3 (3,)"),
+        ({"XYZPOS": _full(elbowR=np.full((4, 3), "x", dtype=object))}, "XYZPOS.elbowR",
+         "a (frames, 3) numeric array", "object (4, 3)"),  # a cell array of the right shape
+        ({"XYZPOS": _full(footL=np.zeros((3, 3)))}, "XYZPOS.footL", "4 frames like XYZPOS.head", "3"),
+        ({"XYZPOS": {n: np.zeros((0, 3)) for n in DHP19_NAMES}}, "XYZPOS.head", "at least one frame", "none"),
+    ],
+)  # fmt: skip
+def test_every_error_names_file_place_expectation_and_finding(
+    tmp_path: Path, content: dict, where: str, expected: str, found: str
+) -> None:
+    p = tmp_path / "S9_9_9.mat"
+    scipy.io.savemat(str(p), content)
+    with pytest.raises(FormatError) as e:
+        read_dhp19(p)
+    assert (e.value.path, e.value.where, e.value.expected, e.value.found) == (str(p), where, expected, found)
+
+
+def test_a_struct_array_is_not_one_recording(tmp_path: Path) -> None:
+    p = tmp_path / "S9_9_9.mat"
+    scipy.io.savemat(str(p), {"XYZPOS": np.array([(1.0, 2.0), (3.0, 4.0)], dtype=[("head", "O"), ("handR", "O")])})
+    with pytest.raises(FormatError) as e:
+        read_dhp19(p)
+    assert (e.value.where, e.value.expected) == ("variable XYZPOS", "a 1x1 struct of joint fields")
+    assert e.value.found.endswith("(1, 2)")
+
+
+def test_an_unreadable_file_says_what_scipy_said(tmp_path: Path) -> None:
+    p = tmp_path / "bad.mat"
+    p.write_bytes(b"\x00" * 200)
+    with pytest.raises(FormatError) as e:
+        read_dhp19(p)
+    assert (e.value.where, e.value.expected) == ("header", "a MATLAB .mat file")
+    name, _, message = e.value.found.partition(": ")
+    assert name.endswith(("Error", "Warning")) and message
+    with pytest.raises(FileNotFoundError):
+        read_dhp19(tmp_path / "missing.mat")
