@@ -104,3 +104,10 @@ def test_optional_confidence_and_empty_cells(tmp_path: Path) -> None:
 def test_broken_files(tmp_path: Path, text: str, message: str) -> None:
     with pytest.raises(FormatError, match=r"track\.csv " + message):
         read_csv(_write(tmp_path, text))
+
+
+def test_a_bad_cell_after_an_empty_one_is_still_found(tmp_path: Path) -> None:
+    p = _write(tmp_path, "t,Head_x,Head_y,Head_z\n0.0,1,2,3\n0.1,,up,3\n")
+    with pytest.raises(FormatError) as e:
+        read_csv(p)
+    assert (e.value.where, e.value.expected, e.value.found) == ("line 3 column 3 (Head_y)", "a number", "'up'")

@@ -91,3 +91,15 @@ def test_empty_file(tmp_path: Path) -> None:
     p.write_text("")
     with pytest.raises(FormatError, match=r"e\.csv line 1: .* found an empty file"):
         read_msrc12(p)
+
+
+def test_an_empty_cell_in_the_comma_variant_is_named(tmp_path: Path) -> None:
+    p = tmp_path / "g.csv"
+    rows = [r.replace(" ", ",") for r in _rows(2)]
+    cells = rows[1].split(",")
+    cells[2] = ""
+    p.write_text("\n".join([rows[0], ",".join(cells)]))
+    with pytest.raises(FormatError) as e:
+        read_msrc12(p)
+    assert (e.value.where, e.value.found) == ("line 2 column 3 (HipCenter_y)", "an empty cell")
+    assert e.value.expected == "a number"

@@ -55,3 +55,48 @@ def test_unknown_file_kind(tmp_path: Path) -> None:
     (tmp_path / "notes.md").write_text("hello")
     with pytest.raises(FormatError, match=r"notes\.md file name: expected a name or extension of a known format"):
         read_skeletons(tmp_path / "notes.md")
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "expected"),
+    [
+        ("a01_s02_e03_skeleton3D.txt", b"", "msr-action3d"),
+        ("G3-Kinect-CTK.txt", b"", "keraal-kinect"),
+        ("kinect_take.txt", b"", "keraal-kinect"),
+        ("G3-Vicon-CTK.txt", b"", "keraal-vicon"),
+        ("G3-BP-CTK.json", b"", "keraal-blazepose"),
+        ("S1_1_1.mat", b"", "dhp19"),
+        ("take.tsv", b"", "krajjat"),
+        ("mine.csv", b"t,Head_x,Head_y,Head_z\n", "csv"),
+        ("bom.csv", "\ufefft ,Head_x,Head_y,Head_z\n".encode(), "csv"),  # a BOM and a blank before the comma
+        ("P1_1_1_p06.csv", b"\n\n40 0.1 -2.5E-01 1e+00\n", "msrc12"),  # blank lines, exponents either case
+    ],
+)
+def test_detection_by_name_and_first_line(tmp_path: Path, name: str, content: bytes, expected: str) -> None:
+    (tmp_path / name).write_bytes(content)
+    assert detect_format(tmp_path / name) == expected
+
+
+@pytest.mark.parametrize(
+    ("name", "content", "where", "found"),
+    [
+        ("notes.txt", b"1 2 3\n", "file name", "notes.txt"),  # a .txt must be named as MSR or KERAAL
+        ("vicon.dat", b"", "file name", "vicon.dat"),
+        ("empty.csv", b"\n\n", "line 1", "'nothing'"),
+        ("words.csv", b"hello world\n", "line 1", "'hello world'"),
+        ("commas.csv", b"1,2,3\n", "line 1", "'1,2,3'"),
+        ("binary.csv", b"\xff\xfe1 2 3\n", "line 1", "'\ufffd\ufffd1 2 3'"),  # undecodable bytes, not a crash
+    ],
+)
+def test_undetectable_files_say_why(tmp_path: Path, name: str, content: bytes, where: str, found: str) -> None:
+    (tmp_path / name).write_bytes(content)
+    with pytest.raises(FormatError) as e:
+        detect_format(tmp_path / name)
+    assert (e.value.where, e.value.found) == (where, found)
+    if where == "file name":
+        assert e.value.expected == (
+            "a name or extension of a known format (or pass format=, one of csv, msr-action3d, msrc12, "
+            "keraal-kinect, keraal-vicon, keraal-blazepose, krajjat, dhp19)"
+        )
+    else:
+        assert e.value.expected == 'a generic CSV header "t,..." or MSRC-12 rows of numbers'
