@@ -311,15 +311,33 @@ def test_the_robot_file_checksum_reaches_every_line(checksum: bool) -> None:
     assert (b"*" in r.data) == checksum
 
 
-def test_a_given_encoder_is_used_for_every_line() -> None:
-    calls: list[int] = []
+def test_a_given_protocol_is_used_for_every_line() -> None:
+    from telearm.protocols import make_protocol
 
-    def encode(commands, checksum: bool) -> bytes:  # type: ignore[no-untyped-def]
-        calls.append(len(commands))
-        return b"%d\n" % len(commands)
+    calls: list[tuple[int, bool]] = []
 
-    p = Pipeline(PaperVectorizer(), make_filter("none"), ROBOT, encode=encode)
-    assert p.process(pose(0.0)).data == b"8\n" and p.shutdown_bytes() == b"8\n" and calls == [8, 8]
+    class Counting:
+        """The telearm protocol, counting the commands of each line it encodes."""
+
+        def __init__(self) -> None:
+            self._inner = make_protocol("telearm-ascii")
+            self.name, self.max_id = "counting", self._inner.max_id
+            self.has_checksum, self.angle_range = self._inner.has_checksum, self._inner.angle_range
+
+        def encode(self, commands, checksum: bool = False) -> bytes:  # type: ignore[no-untyped-def]
+            calls.append((len(commands), checksum))
+            return b"%d\n" % len(commands)
+
+        def status_query(self, checksum: bool = False) -> bytes | None:
+            return None
+
+        def parse_reply(self, line: bytes):  # type: ignore[no-untyped-def]
+            return None
+
+    p = Pipeline(PaperVectorizer(), make_filter("none"), ROBOT, protocol=Counting())
+    assert p.process(pose(0.0)).data == b"8\n" and p.shutdown_bytes() == b"8\n"
+    assert p.run_batch(recording(2)).data == [b"8\n", b"8\n"]
+    assert calls == [(8, False)] * 4
 
 
 @pytest.mark.parametrize("filter_name", ["paper-lkf", "one-euro", "telearm", "kalman"])

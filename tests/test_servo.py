@@ -253,7 +253,7 @@ def test_edge_values_are_accepted(servo: dict[str, object]) -> None:
     [
         ({"servo": []}, "expected one or more [[servo]] tables"),
         ({"servo": {"id": 1}}, "expected one or more [[servo]] tables"),
-        ({"servo": [_servo(id=100)]}, "servo #1: 'id' must be an integer 0..99 (protocol v1)"),
+        ({"servo": [_servo(id=100)]}, "servo #1: 'id' must be an integer 0..99 (telearm-ascii)"),
         ({"servo": [_servo(id=-1)]}, "servo #1: 'id' must be an integer 0..99"),
         ({"servo": [_servo(id="1")]}, "servo #1: 'id' must be an integer 0..99"),
         ({"servo": [_servo(), _servo(id=2, angle=3)]}, "servo #2: 'angle' must name an angle channel"),
