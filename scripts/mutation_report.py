@@ -8,11 +8,13 @@ docs/mutation-notes.toml (equivalent, or not worth a test, and why); those witho
 from __future__ import annotations
 
 import argparse
+import os
 import re
 import sys
 import tomllib
 from collections import Counter, defaultdict
 from dataclasses import dataclass
+from importlib.metadata import version
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -103,7 +105,7 @@ def _md(text: str) -> str:
     return text.replace("|", "\\|").replace("`", "'")
 
 
-def render(mutants: list[Mutant], notes: list[Note], modules: list[str]) -> str:
+def render(mutants: list[Mutant], notes: list[Note], modules: list[str], tool: str = "mutmut") -> str:
     by_module: dict[str, list[Mutant]] = defaultdict(list)
     for m in mutants:
         by_module[m.module].append(m)
@@ -116,6 +118,9 @@ def render(mutants: list[Mutant], notes: list[Note], modules: list[str]) -> str:
         "the changed function (`[tool.mutmut]` in pyproject.toml). A mutant is *caught* when a test fails or",
         "it hangs; the score is caught / (all that were run). A survivor is either a missing test (*open*) or",
         "classified in the notes as *equivalent* (no test can tell it apart) or *not worth it* (with why).",
+        "Modules marked *not run* have mutants that this run did not test (`make mutation` runs them).",
+        "",
+        f"Tool: {tool}.",
         "",
         "| module | mutants | caught | survived | no test reaches it | not run | score |",
         "|---|---:|---:|---:|---:|---:|---:|",
@@ -169,14 +174,13 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=OUT)
     args = parser.parse_args(argv)
-    import os
-
     os.chdir(ROOT)  # mutmut finds its configuration and mutants/ from the working directory
     mutants = collect()
     from mutmut.utils.file_utils import walk_mutatable_files
 
     modules = sorted(str(p) for p in walk_mutatable_files())
-    args.out.write_text(render(mutants, load_notes(), modules), encoding="utf-8")
+    tool = f"mutmut {version('mutmut')}"
+    args.out.write_text(render(mutants, load_notes(), modules, tool), encoding="utf-8")
     print(f"{args.out}: {len(mutants)} mutants over {len(modules)} modules")
     return 0
 
