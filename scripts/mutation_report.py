@@ -105,10 +105,20 @@ def _md(text: str) -> str:
     return text.replace("|", "\\|").replace("`", "'")
 
 
+def _classify(m: Mutant, notes: list[Note]) -> Note | None:
+    return next((n for n in notes if n.matches(m)), None)
+
+
+def _score(caught: int, run: int) -> str:
+    return f"{100 * caught / run:.1f} %" if run else "not run"
+
+
 def render(mutants: list[Mutant], notes: list[Note], modules: list[str], tool: str = "mutmut") -> str:
     by_module: dict[str, list[Mutant]] = defaultdict(list)
     for m in mutants:
         by_module[m.module].append(m)
+    survivors = [m for m in mutants if m.status in ("survived", "suspicious", "no tests")]
+    note_of = {m.name: _classify(m, notes) for m in survivors}
     lines = [
         "# Mutation testing",
         "",
@@ -116,37 +126,41 @@ def render(mutants: list[Mutant], notes: list[Note], modules: list[str], tool: s
         "classification of the survivors lives in `docs/mutation-notes.toml`. mutmut changes the code one small",
         "step at a time (an operator, a constant, a condition, an argument) and runs the unit tests that reach",
         "the changed function (`[tool.mutmut]` in pyproject.toml). A mutant is *caught* when a test fails or",
-        "it hangs; the score is caught / (all that were run). A survivor is either a missing test (*open*) or",
-        "classified in the notes as *equivalent* (no test can tell it apart) or *not worth it* (with why).",
-        "Modules marked *not run* have mutants that this run did not test (`make mutation` runs them).",
+        "it hangs. *score* is caught / (all that were run); *without equivalents* leaves out the survivors",
+        "classified as equivalent (no test can tell them apart from the code). A survivor is either a missing",
+        "test (*open*), *equivalent*, or *not worth it* (a test could see it, but should not; the notes say",
+        "why). Modules marked *not run* have mutants this run did not get to (`make mutation` runs them).",
         "",
         f"Tool: {tool}.",
         "",
-        "| module | mutants | caught | survived | no test reaches it | not run | score |",
-        "|---|---:|---:|---:|---:|---:|---:|",
+        "| module | mutants | caught | survived | no test reaches it | equivalent | not run | score "
+        "| without equivalents |",
+        "|---|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
-    total = Counter()
+    total: Counter[str] = Counter()
     for module in modules:
         ms = by_module.get(module, [])
         c = Counter(m.status for m in ms)
-        run = len(ms) - sum(c[s] for s in UNCOUNTED)
+        not_run = sum(c[s] for s in UNCOUNTED)
+        run = len(ms) - not_run
         caught = sum(c[s] for s in CAUGHT)
         survived, untested = c["survived"] + c["suspicious"], c["no tests"]
-        score = f"{100 * caught / run:.1f} %" if run else "not run"
-        not_run = sum(c[s] for s in UNCOUNTED)
-        lines.append(f"| `{module}` | {len(ms)} | {caught} | {survived} | {untested} | {not_run} | {score} |")
-        total.update(mutants=len(ms), run=run, caught=caught, survived=survived, untested=untested)
-        total.update(not_run=not_run)
-    score = f"{100 * total['caught'] / total['run']:.1f} %" if total["run"] else "not run"
+        equivalent = sum(1 for m in ms if (n := note_of.get(m.name)) is not None and n.kind == "equivalent")
+        lines.append(
+            f"| `{module}` | {len(ms)} | {caught} | {survived} | {untested} | {equivalent} | {not_run} "
+            f"| {_score(caught, run)} | {_score(caught, run - equivalent)} |"
+        )
+        total.update(mutants=len(ms), run=run, caught=caught, survived=survived, untested=untested,
+                     equivalent=equivalent, not_run=not_run)  # fmt: skip
     lines.append(
         f"| **all** | {total['mutants']} | {total['caught']} | {total['survived']} | {total['untested']} "
-        f"| {total['not_run']} | **{score}** |"
+        f"| {total['equivalent']} | {total['not_run']} | **{_score(total['caught'], total['run'])}** "
+        f"| **{_score(total['caught'], total['run'] - total['equivalent'])}** |"
     )
-    survivors = [m for m in mutants if m.status in ("survived", "suspicious", "no tests")]
-    kinds = Counter()
+    kinds: Counter[str] = Counter()
     rows = []
     for m in survivors:
-        note = next((n for n in notes if n.matches(m)), None)
+        note = note_of[m.name]
         kind = note.kind if note else "open"
         kinds[kind] += 1
         why = note.why if note else ""

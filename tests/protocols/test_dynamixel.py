@@ -76,3 +76,24 @@ def test_robot_files_choose_protocol_and_model() -> None:
     with pytest.raises(RobotFileError, match=r"'id' must be an integer 0\.\.252"):
         parse_robot({"robot": {"protocol": "dynamixel2"}, "servo": [{"id": 253, "angle": "a"}]})
     assert make_protocol("dynamixel2").name == "dynamixel2"
+
+
+def test_control_tables_are_the_emanuals() -> None:
+    """Addresses and sizes from the ROBOTIS e-Manual pages of each model (control table, RAM area)."""
+    from telearm.protocols.dynamixel_tables import DEFAULT_MODEL, MODELS, Register
+
+    p1 = (Register(24, 1), Register(30, 2), Register(32, 2), Register(36, 2), None)
+    p2 = (Register(64, 1), Register(116, 4), Register(112, 4), Register(132, 4), Register(70, 1))
+    expected = {
+        "AX-12A": (1, 1024, 300.0, 0.111, 1023, *p1),
+        "MX-28": (1, 4096, 360.0, 0.114, 1023, *p1),
+        "MX-64": (1, 4096, 360.0, 0.114, 1023, *p1),
+        "XL430-W250": (2, 4096, 360.0, 0.229, 32767, *p2),
+        "XM430-W350": (2, 4096, 360.0, 0.229, 32767, *p2),
+    }
+    assert set(MODELS) == set(expected) and DEFAULT_MODEL == {1: "AX-12A", 2: "XM430-W350"}
+    for name, m in MODELS.items():
+        got = (m.protocol, m.position_units, m.range_deg, m.speed_unit_rpm, m.max_speed_units, m.torque_enable,
+               m.goal_position, m.speed, m.present_position, m.hardware_error)  # fmt: skip
+        assert (m.name, got) == (name, expected[name])
+    assert MODELS["AX-12A"].units_per_degree() == 1023 / 300 and MODELS["MX-28"].units_per_degree() == 4096 / 360
