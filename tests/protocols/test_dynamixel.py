@@ -97,3 +97,39 @@ def test_control_tables_are_the_emanuals() -> None:
                m.goal_position, m.speed, m.present_position, m.hardware_error)  # fmt: skip
         assert (m.name, got) == (name, expected[name])
     assert MODELS["AX-12A"].units_per_degree() == 1023 / 300 and MODELS["MX-28"].units_per_degree() == 4096 / 360
+
+
+def test_ids_dial_and_speed_edges() -> None:
+    ax, x = Dynamixel(1, "AX-12A"), Dynamixel(2, "XM430-W350")
+    assert x.encode([]) == b"" and x.torque([], True) == b""
+    for servo_id in (0, 252):
+        assert x.encode([ServoCommand(servo_id, 90.0, 0.0, 0.0)]).count(b"\xff\xff\xfd\x00") == 3
+    for servo_id in (-1, 253):
+        with pytest.raises(ValueError, match=rf"^Dynamixel id {servo_id} outside 0\.\.252$"):
+            x.encode([ServoCommand(servo_id, 90.0, 0.0, 0.0)])
+    with pytest.raises(ValueError, match=r"^Dynamixel packets always carry their own CRC/checksum"):
+        x.encode([ServoCommand(1, 90.0, 0.0, 0.0)], True)
+    assert x.position(359.9) == 4095 and ax.position(300.0) == 1023
+    with pytest.raises(ValueError, match=r"^XM430-W350: angle 360\.0 deg outside 0\.\.360$"):
+        x.position(360.0)  # 4096 is past the last position
+    with pytest.raises(ValueError, match=r"^AX-12A: angle -0\.5 deg outside 0\.\.300$"):
+        ax.position(-0.5)
+    assert x.speed_units(0.5) == 1  # slower than one unit is still a limit, not "as fast as it goes"
+    assert x.speed_units(-3.0) == 0 and ax.speed_units(6 * 0.111 * 2) == 2
+    with pytest.raises(ValueError, match=r"^unknown Dynamixel model 'MX-999'; known: AX-12A, MX-28, MX-64"):
+        Dynamixel(1, "MX-999")
+    with pytest.raises(ValueError, match=r"^XM430-W350 speaks Protocol 2\.0, not 1\.0$"):
+        Dynamixel(1, "XM430-W350")
+    assert (x.version, x.name, x.angle_range, ax.angle_range) == (2, "dynamixel2", (0.0, 360.0), (0.0, 300.0))
+    assert x.status_query() is None and x.parse_reply(b"anything") is None
+
+
+def test_a_speed_change_for_some_servos_is_one_sync_write_of_those() -> None:
+    x = Dynamixel(2, "XM430-W350")
+    x.encode([ServoCommand(1, 90.0, 0.0, 60.0), ServoCommand(2, 90.0, 0.0, 60.0)])
+    out = x.encode([ServoCommand(1, 90.0, 0.0, 120.0), ServoCommand(2, 90.0, 0.0, 60.0)])
+    starts = [i for i in range(len(out)) if out[i : i + 4] == b"\xff\xff\xfd\x00"]
+    assert [out[i + 8] | out[i + 9] << 8 for i in starts] == [112, 116]  # speed, then goals; no torque
+    speed_packet = out[starts[0] : starts[1]]
+    assert bytes([1]) + (87).to_bytes(4, "little") in speed_packet  # 120 deg/s = 20 rpm = 87 units, id 1 only
+    assert bytes([2]) + (44).to_bytes(4, "little") not in speed_packet

@@ -80,3 +80,15 @@ def test_ssc32_channels_speeds_and_no_checksum() -> None:
             encode_group([ServoCommand(channel, 0.0, 1500.0, 0.0, 0.0)])
     with pytest.raises(ValueError, match=r"^the SSC-32 protocol has no checksum$"):
         encode_group([ServoCommand(0, 0.0, 1500.0, 0.0, 0.0)], True)
+
+
+def test_the_board_objects_send_no_status_query_and_read_no_replies() -> None:
+    from telearm.protocols.ssc32 import Ssc32
+
+    cmds = [ServoCommand(5, 90.0, 1500.0, 0.0, 750.0)]
+    s, m = Ssc32(), Maestro()
+    assert s.encode(cmds) == encode_group(cmds) == b"#5P1500S750\r"
+    with pytest.raises(ValueError, match=r"^the SSC-32 protocol has no checksum$"):
+        s.encode(cmds, True)
+    for p in (s, m):
+        assert p.status_query() is None and p.status_query(True) is None and p.parse_reply(b"OK 1\n") is None

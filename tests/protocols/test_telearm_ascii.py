@@ -7,8 +7,10 @@ from pathlib import Path
 
 import pytest
 
+from telearm.protocols.base import ChannelState, Reply
 from telearm.protocols.telearm_ascii import (
     LineParser,
+    TelearmAscii,
     checksum,
     encode_batch,
     encode_detach,
@@ -200,3 +202,49 @@ def test_encoders_refuse_what_the_controller_would_and_default_to_no_checksum() 
     with pytest.raises(ValueError, match=rf"^at most {MAX_FRAMES} commands per line, got {MAX_FRAMES + 1}$"):
         encode_batch([*cmds, cmds[0]])
     assert b"*" not in encode_batch(cmds[:1])
+
+
+@pytest.mark.parametrize(
+    ("line", "reply"),
+    [
+        (b"OK 3\n", Reply("OK", count=3, text="OK 3")),
+        (b"OK 0\r\n", Reply("OK", count=0, text="OK 0")),
+        ("ERR SYNTAX", Reply("ERR", code="SYNTAX", text="ERR SYNTAX")),
+        (b"EVT WATCHDOG\n", Reply("EVT", code="WATCHDOG", text="EVT WATCHDOG")),
+        (b"VER telearm-fw 1 8\n", Reply("VER", text="VER telearm-fw 1 8")),
+        (b"POS 1:90.0:95.5:A 12:0.0:0.0:D\n", Reply("POS", text="POS 1:90.0:95.5:A 12:0.0:0.0:D", channels=(
+            ChannelState(1, 90.0, 95.5, True), ChannelState(12, 0.0, 0.0, False)))),
+        (b"POS\n", Reply("POS", text="POS")),
+    ],
+)  # fmt: skip
+def test_replies_are_read_exactly(line: bytes | str, reply: Reply) -> None:
+    assert parse_reply(line) == reply
+    if isinstance(line, bytes):
+        assert TelearmAscii().parse_reply(line) == reply
+
+
+@pytest.mark.parametrize(
+    ("line", "message"),
+    [
+        (b"OK\n", "not a controller reply: 'OK'"),
+        (b"OK three\n", "not a controller reply: 'OK three'"),
+        (b"ERR\n", "not a controller reply: 'ERR'"),
+        (b"EVT\n", "not a controller reply: 'EVT'"),
+        (b" 3\n", "not a controller reply: ' 3'"),
+        (b"\xffOK 1\n", "not a controller reply: '\ufffdOK 1'"),  # undecodable bytes are shown, not raised
+        (b"POS 1:90.0:90.0\n", "bad POS entry '1:90.0:90.0' in 'POS 1:90.0:90.0'"),
+        (b"POS 1:up:90.0:A\n", "bad POS entry '1:up:90.0:A' in 'POS 1:up:90.0:A'"),
+    ],
+)
+def test_garbage_replies_are_refused_with_the_line(line: bytes, message: str) -> None:
+    with pytest.raises(ValueError) as e:
+        parse_reply(line)
+    assert str(e.value) == message
+
+
+def test_the_protocol_object_is_the_module_functions() -> None:
+    p = TelearmAscii()
+    cmds = [ServoCommand(1, 90.0, 1500.0, 10.0), ServoCommand(2, 45.5, 1000.0, 0.0)]
+    assert p.encode(cmds) == encode_batch(cmds) and p.encode(cmds, True) == encode_batch(cmds, True)
+    assert p.status_query() == b"<?>\n" and p.status_query(True) == b"<?*3F>\n"
+    assert (p.name, p.max_id, p.has_checksum, p.angle_range) == ("telearm-ascii", 99, True, (0.0, 180.0))
