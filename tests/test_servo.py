@@ -268,9 +268,10 @@ def test_edge_values_are_accepted(servo: dict[str, object]) -> None:
         ({"servo": [_servo(input_range=[5, 5])]}, "servo #1: 'input_range' must not be empty"),
         ({"servo": [_servo(servo_range=[0, 90, 180])]},
          "servo #1: 'servo_range' must be a pair of numbers [low, high], got [0, 90, 180]"),
-        ({"servo": [_servo(pulse_range_us=[500, float("inf")])]}, "'pulse_range_us' must be a pair of numbers"),
-        ({"servo": [_servo(limits="0..180")]}, "'limits' must be a pair of numbers [low, high], got '0..180'"),
-        ({"servo": [_servo(input_range=[0, "90"])]}, "'input_range' must be a pair of numbers"),
+        ({"servo": [_servo(pulse_range_us=[500, float("inf")])]}, "servo #1: 'pulse_range_us' must be a pair"),
+        ({"servo": [_servo(limits="0..180")]},
+         "servo #1: 'limits' must be a pair of numbers [low, high], got '0..180'"),
+        ({"servo": [_servo(input_range=[0, "90"])]}, "servo #1: 'input_range' must be a pair of numbers"),
         ({"robot": {"protocol": "dynamixel"}, "servo": [_servo()]},
          "[robot]: 'protocol' must be one of telearm-ascii, "),
         ({"safety": {"rest_after_s": "1s"}, "servo": [_servo()]}, "[safety]: 'rest_after_s' must be a number"),
@@ -293,3 +294,8 @@ def test_robot_file_is_read_as_utf8(tmp_path: Path) -> None:
     p = tmp_path / "r.toml"
     p.write_bytes('[robot]\nname = "bras été"\n[[servo]]\nid = 1\nangle = "a"\n'.encode())
     assert load_robot(p).name == "bras été"
+
+
+def test_a_robot_without_a_file_is_named_as_such_in_errors() -> None:
+    with pytest.raises(RobotFileError, match=r"^<robot>: expected one or more \[\[servo\]\] tables$"):
+        parse_robot({})

@@ -409,3 +409,22 @@ def test_a_joint_set_seen_for_the_first_time_is_mapped_by_name() -> None:
     arms_missing = JointSet(f"torso-{uuid4()}", torso, {n: n for n in torso})
     v, c = angles(pos[[CANONICAL.index(n) for n in torso]], None, arms_missing)
     assert np.all(np.isnan(v)) and np.all(c == 0.0)
+
+
+def test_projection_ratios_are_the_kept_fraction_of_each_segment() -> None:
+    import warnings
+
+    arm, fore = np.array([0.0, -0.26, -0.15]), np.array([0.01, -0.25, -0.01])
+    pos, conf = body(arm_r=tuple(arm), fore_r=tuple(fore))
+    r = dict(zip(PAPER_CHANNELS, VA.projection_ratios(pos, conf, CANONICAL), strict=True))
+    assert r["right.alpha"] == pytest.approx(1.0)  # the arm lies in alpha's YZ plane
+    assert r["right.beta"] == pytest.approx(np.hypot(arm[0], arm[1]) / np.linalg.norm(arm))
+    assert r["right.gamma"] == pytest.approx(np.hypot(fore[0], fore[2]) / np.linalg.norm(fore))
+    assert r["right.delta"] == pytest.approx(np.hypot(fore[1], fore[2]) / np.linalg.norm(fore))
+    pos[CANONICAL.index("WristRight")] = np.nan
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        vec, c = VA.projection_vectors(pos, conf, CANONICAL)
+        ratios = VA.projection_ratios(pos, conf, CANONICAL)
+    assert np.all(np.isnan(vec[2:4])) and np.all(c[2:4] == 0.0) and np.all(np.isnan(ratios[2:4]))
+    assert np.all(np.isfinite(vec[:2])) and np.all(c[:2] == 1.0) and np.all(np.isfinite(ratios[4:]))
