@@ -14,6 +14,7 @@ import sys
 import tomllib
 from collections import Counter, defaultdict
 from dataclasses import dataclass
+from fnmatch import fnmatch
 from importlib.metadata import version
 from pathlib import Path
 
@@ -46,7 +47,7 @@ class Note:
     why: str
 
     def matches(self, m: Mutant) -> bool:
-        if m.function != self.function:
+        if not fnmatch(m.function, self.function):
             return False
         return self.mutated is None or re.search(self.mutated, m.added) is not None
 

@@ -119,7 +119,8 @@ def _full(**fields: np.ndarray) -> dict[str, np.ndarray]:
          "<U3 (3,)"),
         ({"XYZPOS": _full(elbowR=np.full((4, 3), "x", dtype=object))}, "XYZPOS.elbowR",
          "a (frames, 3) numeric array", "object (4, 3)"),  # a cell array of the right shape
-        ({"XYZPOS": _full(footL=np.zeros((3, 3)))}, "XYZPOS.footL", "4 frames like XYZPOS.head", "3"),
+        ({"XYZPOS": _full(footL=np.zeros((5, 3)))}, "XYZPOS.footL", "4 frames like XYZPOS.head", "5"),
+        ({}, "variable XYZPOS", "a struct XYZPOS with 13 joint fields", "no variables"),
         ({"XYZPOS": {n: np.zeros((0, 3)) for n in DHP19_NAMES}}, "XYZPOS.head", "at least one frame", "none"),
     ],
 )  # fmt: skip
@@ -152,3 +153,10 @@ def test_an_unreadable_file_says_what_scipy_said(tmp_path: Path) -> None:
     assert name.endswith(("Error", "Warning")) and message
     with pytest.raises(FileNotFoundError):
         read_dhp19(tmp_path / "missing.mat")
+
+
+def test_integer_millimetres_read_as_well(tmp_path: Path) -> None:
+    fields = {n: np.full((2, 3), 100 + i, dtype=np.int32) for i, n in enumerate(DHP19_NAMES)}
+    seq = read_dhp19(_mat(tmp_path, fields))
+    np.testing.assert_allclose(seq.joint("Head")[0], [-0.1, 0.1, 0.1])
+    assert seq.positions.dtype == np.float64 and seq.confidence.dtype == np.float64

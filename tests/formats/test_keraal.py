@@ -209,3 +209,57 @@ def test_broken_blazepose(tmp_path: Path, text: str, message: str) -> None:
     p.write_text(text)
     with pytest.raises(FormatError, match=r"G3-BP-x\.json " + message):
         read_keraal_blazepose(p)
+
+
+@pytest.mark.parametrize(
+    ("doc", "where", "expected", "found"),
+    [
+        ("", "line 1", 'a JSON object {"positions": {...}}', "an empty file"),
+        ("[1, 2]", "top level", 'a JSON object {"positions": {<frame>: {...}}}', "list"),
+        ('{"b": 1, "a": 2, "c": 3, "d": 4, "e": 5, "f": 6}', "top level",
+         'a JSON object {"positions": {<frame>: {...}}}', "keys ['a', 'b', 'c', 'd', 'e']"),
+        ('{"positions": {"1.0": [1, 2, 3]}}', "frame '1.0'", "an object of keypoints", "list"),
+        ('{"positions": {"nan": {}}}', "frame 'nan'", 'a frame number as key (like "1.0")', "'nan'"),
+        ('{"positions": {"2.0": {}, "1.0": {}, "2": {}}}', "frame '2'", "distinct frame numbers", "a duplicate"),
+        ('{"positions": {"1.0": {"Nose": [1, true, 2]}}}', "frame '1.0' keypoint Nose", "[x, y, z] numbers",
+         "'[1, True, 2]'"),
+        ('{"positions": {"1.0": {"Nose": [1, 2, 3]}', "line 1 column 42", "valid JSON",
+         "Expecting ',' delimiter"),
+    ],
+)  # fmt: skip
+def test_every_blazepose_error_in_full(tmp_path: Path, doc: str, where: str, expected: str, found: str) -> None:
+    p = tmp_path / "G3-BP-x.json"
+    p.write_text(doc)
+    with pytest.raises(FormatError) as e:
+        read_keraal_blazepose(p)
+    assert (e.value.path, e.value.where, e.value.expected, e.value.found) == (str(p), where, expected, found)
+
+
+def test_a_null_keypoint_does_not_hide_the_next_ones(tmp_path: Path) -> None:
+    p = tmp_path / "G3-BP-x.json"
+    p.write_text('{"positions": {"1.0": {"Nose": null, "Left_shoulder": [0.25, 0.5, 0.125]}}}')
+    seq = read_keraal_blazepose(p)
+    np.testing.assert_array_equal(seq.joint("ShoulderLeft"), [[0.75, 0.5, 0.125]])
+    assert seq.joint_confidence("ShoulderLeft").tolist() == [1.0]
+    assert seq.joint_confidence("Head").tolist() == [0.0]
+
+
+def test_a_vicon_target_at_the_origin_is_untracked_whatever_its_orientation(tmp_path: Path) -> None:
+    row = np.zeros((17, 7))
+    row[:, 0:3] = [100.0, 200.0, 300.0]
+    row[:, 6] = 1.0
+    row[14, 0:3] = 0.0  # Head: no position, an orientation all the same
+    p = tmp_path / "G3-Vicon-x.txt"
+    p.write_text(" ".join(repr(float(v)) for v in row.ravel()) + "\n")
+    seq = read_keraal_vicon(p)
+    assert seq.joint_confidence("Head").tolist() == [0.0] and seq.joint_confidence("SpineBase").tolist() == [1.0]
+    assert seq.confidence.dtype == np.float64 and seq.source == str(p)
+
+
+@pytest.mark.parametrize("reader", [read_keraal_kinect, read_keraal_vicon, read_keraal_blazepose])
+def test_a_bad_frame_rate_names_the_file(tmp_path: Path, project_data: Path, reader) -> None:
+    name = {read_keraal_kinect: KINECT, read_keraal_vicon: VICON, read_keraal_blazepose: BP}[reader]
+    path = project_data / "keraal" / name
+    for rate in (0.0, -30.0, float("nan")):
+        with pytest.raises(ValueError, match=rf"^{path}: frame_rate must be a positive number of frames per"):
+            reader(path, frame_rate=rate)

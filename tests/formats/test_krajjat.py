@@ -100,6 +100,8 @@ HEADER = "Timestamp then 3 columns <Joint>_X, <Joint>_Y, <Joint>_Z per joint"
         (["Timestamp\t\tHead_X\tHead_Y\tHead_Z"], "line 3", HEADER, "5 columns"),  # an empty cell
         ([COLS.replace("HandLeft_Y", "HandLeft_Q")], "line 3 column 5", "HandLeft_X, HandLeft_Y, HandLeft_Z",
          "HandLeft_X, HandLeft_Q, HandLeft_Z"),
+        ([COLS.replace("Head_Y", "Head_Q")], "line 3 column 2", "Head_X, Head_Y, Head_Z",
+         "Head_X, Head_Q, Head_Z"),
         (["Timestamp\tHand_Left_X\tHand_Left_Y\tHand_Left_Z"], "line 3 column 2", "a Kinect v2 joint name",
          "'Hand_Left'"),
         ([COLS.replace("HandLeft", "Head")], "line 3 column 5", "each joint once", "Head again"),
@@ -126,3 +128,10 @@ def test_the_joint_set_is_the_files_own_joints_in_order(tmp_path: Path) -> None:
     assert dict(seq.joint_set.canonical) == {"Head": "Head", "HandLeft": "HandLeft"}
     assert seq.confidence.dtype == np.float64 and seq.confidence.tolist() == [[0.0, 1.0]]  # all-zero: untracked
     assert seq.source == str(tmp_path / "seq.tsv")
+
+
+def test_a_header_key_that_starts_with_timestamp_is_not_the_table(tmp_path: Path) -> None:
+    p = tmp_path / "seq.tsv"
+    p.write_text("Timestamp offset\t0.5\n" + COLS + "\n0.0\t1\t2\t3\t4\t5\t6\n")
+    seq = read_krajjat(p)
+    assert seq.joint_set.names == ("Head", "HandLeft") and seq.timestamps.tolist() == [0.0]

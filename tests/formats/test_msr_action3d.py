@@ -196,3 +196,27 @@ def test_not_utf8(tmp_path: Path) -> None:
     p.write_bytes(b"0 0 0 1\n0 0 \xff 1\n")
     with pytest.raises(FormatError, match=r"line 2: expected UTF-8 text, found byte 0xff"):
         read_msr_action3d(p)
+
+
+def test_confidence_errors_name_the_file_and_the_options_are_checked(tmp_path: Path) -> None:
+    lines = _frames(1)
+    lines[2] = " ".join([*lines[2].split()[:3], "-0.5"])
+    path = _write(tmp_path, lines)
+    with pytest.raises(FormatError) as e:
+        read_msr_action3d(path)
+    assert (e.value.path, e.value.where, e.value.found) == (str(path), "line 3 (confidence)", "-0.5")
+    good = _write(tmp_path, _frames(1), name="a02_s01_e01_skeleton3D.txt")
+    with pytest.raises(ValueError, match=r"^confidence must be 'file' or 'tracked', got 'maybe'$"):
+        read_msr_action3d(good, confidence="maybe")  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match=r"a02_s01_e01_skeleton3D\.txt: frame_rate must be a positive number"):
+        read_msr_action3d(good, frame_rate=0.0)
+    seq = read_msr_action3d(good)
+    assert seq.confidence.dtype == np.float64 and seq.source == str(good)
+
+
+def test_a_truncated_frame_is_reported_with_the_file(tmp_path: Path) -> None:
+    path = _write(tmp_path, _frames(2)[:25])
+    with pytest.raises(FormatError) as e:
+        read_msr_action3d(path)
+    assert (e.value.path, e.value.where) == (str(path), "line 25")
+    assert e.value.found == "25 lines: 1 frames and a truncated frame of 5 lines"

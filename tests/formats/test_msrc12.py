@@ -103,3 +103,19 @@ def test_an_empty_cell_in_the_comma_variant_is_named(tmp_path: Path) -> None:
         read_msrc12(p)
     assert (e.value.where, e.value.found) == ("line 2 column 3 (HipCenter_y)", "an empty cell")
     assert e.value.expected == "a number"
+
+
+def test_the_separator_is_the_first_rows_and_empty_files_are_named(tmp_path: Path) -> None:
+    p = tmp_path / "g.csv"
+    rows = _rows(2)
+    p.write_text("\n".join([rows[0].replace(" ", ","), rows[1]]))  # commas, then spaces: line 2 is wrong
+    with pytest.raises(FormatError) as e:
+        read_msrc12(p)
+    assert e.value.where == "line 2" and e.value.found == "1"
+    p.write_text(rows[0].replace(" ", ","))
+    assert read_msrc12(p).confidence.dtype == np.float64
+    p.write_text("\n \n")
+    with pytest.raises(FormatError) as e:
+        read_msrc12(p)
+    assert (e.value.where, e.value.found) == ("line 1", "an empty file")
+    assert e.value.expected.startswith("rows of 81 numbers (a timestamp, then 20 joints x")

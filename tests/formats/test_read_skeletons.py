@@ -100,3 +100,22 @@ def test_undetectable_files_say_why(tmp_path: Path, name: str, content: bytes, w
         )
     else:
         assert e.value.expected == 'a generic CSV header "t,..." or MSRC-12 rows of numbers'
+
+
+def test_paths_that_are_not_recordings(tmp_path: Path) -> None:
+    from telearm.errors import SourceNotFoundError
+
+    with pytest.raises(FormatError) as e:
+        read_skeletons(tmp_path)
+    assert (e.value.path, e.value.where, e.value.expected, e.value.found) == (
+        str(tmp_path), "path", "a recording file", "a directory"
+    )
+    with pytest.raises(SourceNotFoundError, match=r"^/.*/gone\.csv: no such recording$"):
+        read_skeletons(tmp_path / "gone.csv")
+    (tmp_path / "take.csv").write_text("t,Head_x,Head_y,Head_z\n0,1,2,3\n")
+    with pytest.raises(FormatError) as e:
+        read_skeletons(tmp_path / "take.csv", format="bvh")
+    assert (e.value.where, e.value.found) == ("unknown format 'bvh'", "no such reader")
+    assert e.value.expected == (
+        "one of csv, msr-action3d, msrc12, keraal-kinect, keraal-vicon, keraal-blazepose, krajjat, dhp19"
+    )
