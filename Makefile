@@ -47,8 +47,9 @@ $(MUTATION_STAMP): $(TEST_STAMP)
 	touch $@
 
 # Mutation testing of the core modules ([tool.mutmut] in pyproject.toml), then docs/mutation.md from the
-# results. Slow (thousands of mutants, most of an hour per thousand on two busy cores), so not in `make test`;
-# results are kept in mutants/ and reused. MUTANTS='telearm.servo.*' runs only some; JOBS sets the workers.
+# results. Slow (about 7000 mutants; measured 3.3 a second on two busy cores for the 4150 outside filters/,
+# 21 minutes), so not in `make test`. Results are kept in mutants/ and reused: a later run tests only what
+# changed. MUTANTS='telearm.servo.*' runs only some; JOBS sets the workers.
 JOBS ?= 2
 mutation: $(MUTATION_STAMP)
 	$(BIN)/mutmut run --max-children $(JOBS) $(MUTANTS)
