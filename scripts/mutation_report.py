@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import os
 import re
+import subprocess
 import sys
 import tomllib
 from collections import Counter, defaultdict
@@ -194,7 +195,8 @@ def main(argv: list[str] | None = None) -> int:
     from mutmut.utils.file_utils import walk_mutatable_files
 
     modules = sorted(str(p) for p in walk_mutatable_files())
-    tool = f"mutmut {version('mutmut')}"
+    head = subprocess.run(["git", "log", "-1", "--format=%h %cs"], capture_output=True, text=True, check=False)
+    tool = f"mutmut {version('mutmut')}, on commit {head.stdout.strip() or 'unknown'}"
     args.out.write_text(render(mutants, load_notes(), modules, tool), encoding="utf-8")
     print(f"{args.out}: {len(mutants)} mutants over {len(modules)} modules")
     return 0
