@@ -189,6 +189,7 @@ def render(mutants: list[Mutant], notes: list[Note], modules: list[str], tool: s
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--note", default="", help="a sentence after the tool line (what the run left out)")
     args = parser.parse_args(argv)
     os.chdir(ROOT)  # mutmut finds its configuration and mutants/ from the working directory
     mutants = collect()
@@ -197,6 +198,8 @@ def main(argv: list[str] | None = None) -> int:
     modules = sorted(str(p) for p in walk_mutatable_files())
     head = subprocess.run(["git", "log", "-1", "--format=%h %cs"], capture_output=True, text=True, check=False)
     tool = f"mutmut {version('mutmut')}, on commit {head.stdout.strip() or 'unknown'}"
+    if args.note:
+        tool += f". {args.note}"
     args.out.write_text(render(mutants, load_notes(), modules, tool), encoding="utf-8")
     print(f"{args.out}: {len(mutants)} mutants over {len(modules)} modules")
     return 0
