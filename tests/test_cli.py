@@ -104,9 +104,10 @@ def test_filter_parameters_from_the_command_line(tmp_path: Path) -> None:
 
 def test_joint_filter_from_the_command_line(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
     a, b = tmp_path / "a.csv", tmp_path / "b.csv"
-    assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(a)]) == 0
+    paper = ["--retarget", "paper"]  # the paper's VA: its raw angles are the skeleton's, frame by frame
+    assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(a), *paper]) == 0
     extra = ["--joint-filter", "holt:moderate", "--joint-param", "smoothing=0.6"]
-    assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(b), *extra]) == 0
+    assert main(["angles", "--input", str(DEMO_RECORDING), "--out", str(b), *paper, *extra]) == 0
     # The raw angles are the unsmoothed skeleton's either way; with only a joint filter given, the filtered
     # angles are the VA of the Holt-smoothed skeleton (preset moderate, smoothing 0.6) and no angle filter.
     np.testing.assert_array_equal(_columns(b, "raw."), _columns(a, "raw."))

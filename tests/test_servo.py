@@ -185,7 +185,7 @@ def _servo(**keys: object) -> dict[str, object]:
 def test_every_servo_key_and_default_reaches_the_spec() -> None:
     robot = parse_robot(
         {
-            "robot": {"name": "arm", "baud": 57600, "checksum": True, "protocol": "ssc32"},
+            "robot": {"name": "arm", "baud": 57600, "checksum": True, "protocol": "telearm-ascii"},
             "safety": {"rest_after_s": 0.25, "rest_speed": 12.5},
             "defaults": {"input_range": [10, 170], "servo_range": [20, 160], "limits": [5, 175], "invert": True,
                          "trim": -2.5, "speed": 45, "rest": 80, "pulse_range_us": [600, 2400]},
@@ -198,7 +198,7 @@ def test_every_servo_key_and_default_reaches_the_spec() -> None:
         file="robots/arm.toml",
     )
     first, second = robot.servos
-    assert (robot.name, robot.baud, robot.checksum, robot.protocol) == ("arm", 57600, True, "ssc32")
+    assert (robot.name, robot.baud, robot.checksum, robot.protocol) == ("arm", 57600, True, "telearm-ascii")
     assert (robot.rest_after_s, robot.rest_speed, robot.source) == (0.25, 12.5, "robots/arm.toml")
     assert first == ServoSpec(1, "servo 1", "a", (10.0, 170.0), (20.0, 160.0), (5.0, 175.0), True, -2.5, 45.0,
                               80.0, (600.0, 2400.0))  # fmt: skip
@@ -253,11 +253,12 @@ def test_edge_values_are_accepted(servo: dict[str, object]) -> None:
     [
         ({"servo": []}, "expected one or more [[servo]] tables"),
         ({"servo": {"id": 1}}, "expected one or more [[servo]] tables"),
-        ({"servo": [_servo(id=100)]}, "servo #1: 'id' must be an integer 0..99 (telearm-ascii)"),
+        ({"servo": [_servo(id=100)]},
+         "servo #1: 'id' must be an integer 0..99 (the channels telearm-ascii can carry), got 100"),
         ({"servo": [_servo(id=-1)]}, "servo #1: 'id' must be an integer 0..99"),
         ({"servo": [_servo(id="1")]}, "servo #1: 'id' must be an integer 0..99"),
         ({"servo": [_servo(), _servo(id=2, angle=3)]}, "servo #2: 'angle' must name an angle channel"),
-        ({"servo": [_servo(speed=1000.5)]}, "servo #1: 'speed' must be 0..1000 deg/s (protocol v1)"),
+        ({"servo": [_servo(speed=1000.5)]}, "servo #1: 'speed' must be 0..1000 deg/s (telearm-ascii), got 1000.5"),
         ({"servo": [_servo(speed=-1)]}, "servo #1: 'speed' must be 0..1000 deg/s"),
         ({"servo": [_servo(trim=True)]}, "servo #1: 'trim' must be a number, got True"),
         ({"servo": [_servo(rest=float("nan"))]}, "servo #1: 'rest' must be a number, got nan"),
