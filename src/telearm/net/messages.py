@@ -23,6 +23,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from telearm.strict_json import StrictJsonError, loads_object
+
 FloatArray = NDArray[np.float64]
 
 #: The schema version this module reads and writes ("v" in every message).
@@ -146,32 +148,11 @@ def encode_state(state: RobotState) -> bytes:
 # -- decoding -------------------------------------------------------------------------------------------
 
 
-def _no_duplicates(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    out: dict[str, Any] = {}
-    for k, v in pairs:
-        if k in out:
-            raise MessageError("duplicate_key", f"key {k!r} appears twice"[:120])
-        out[k] = v
-    return out
-
-
-def _reject_constant(name: str) -> float:
-    raise MessageError("non_finite", f"JSON constant {name}")
-
-
 def _parse(data: bytes, kind: str) -> dict[str, Any]:
-    if len(data) > MAX_MESSAGE:
-        raise MessageError("oversized", f"{len(data)} bytes > {MAX_MESSAGE}")
     try:
-        msg = json.loads(data.decode("utf-8"), object_pairs_hook=_no_duplicates, parse_constant=_reject_constant)
-    except MessageError:
-        raise
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
-        raise MessageError("bad_json", str(e)[:120]) from None
-    except (ValueError, OverflowError) as e:  # e.g. an integer literal too long to convert
-        raise MessageError("bad_value", str(e)[:120]) from None
-    if not isinstance(msg, dict):
-        raise MessageError("not_object", f"top level is {type(msg).__name__}")
+        msg = loads_object(data, MAX_MESSAGE)
+    except StrictJsonError as e:
+        raise MessageError(e.reason, e.detail) from None
     v = msg.get("v")
     if isinstance(v, bool) or v != SCHEMA_VERSION:
         raise MessageError("bad_version", f"v = {v!r}, expected {SCHEMA_VERSION}"[:120])

@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from telearm.skeleton import CANONICAL, CANONICAL_JOINTS, Skeleton
+from telearm.strict_json import StrictJsonError, loads_object
 
 log = logging.getLogger(__name__)
 
@@ -62,21 +63,6 @@ class FrameError(ValueError):
         self.detail = detail
 
 
-def _reject_constant(name: str) -> float:
-    # Python's json accepts NaN/Infinity, standard JSON does not: refuse them at parse time.
-    raise FrameError("non_finite", f"JSON constant {name}")
-
-
-def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
-    # RFC 8259 leaves duplicate names undefined; Python keeps the last one, another parser the first. Refuse.
-    out: dict[str, Any] = {}
-    for k, v in pairs:
-        if k in out:
-            raise FrameError("duplicate_key", repr(k)[:80])
-        out[k] = v
-    return out
-
-
 def _number(v: Any, what: str, bound: float) -> float:
     if isinstance(v, bool) or not isinstance(v, int | float):
         raise FrameError("bad_value", f"{what} is not a number: {v!r}"[:120])
@@ -96,18 +82,10 @@ def decode_frame(data: bytes, max_bytes: int = MAX_DATAGRAM) -> Skeleton:
 
     Joints not in the datagram are missing (NaN, confidence 0).
     """
-    if len(data) > max_bytes:
-        raise FrameError("oversized", f"{len(data)} bytes > {max_bytes}")
     try:
-        msg = json.loads(data.decode("utf-8"), parse_constant=_reject_constant, object_pairs_hook=_unique_keys)
-    except FrameError:
-        raise
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
-        raise FrameError("bad_json", str(e)[:120]) from None
-    except (ValueError, OverflowError) as e:  # e.g. an integer literal of more digits than Python converts
-        raise FrameError("bad_value", str(e)[:120]) from None
-    if not isinstance(msg, dict):
-        raise FrameError("not_object", f"top level is {type(msg).__name__}")
+        msg = loads_object(data, max_bytes)
+    except StrictJsonError as e:
+        raise FrameError(e.reason, e.detail) from None
     if msg.get("v") != SCHEMA_VERSION or isinstance(msg.get("v"), bool):
         raise FrameError("bad_version", f"v = {msg.get('v')!r}, expected {SCHEMA_VERSION}"[:120])
     if "t" not in msg:
