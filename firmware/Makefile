@@ -58,9 +58,11 @@ $(BUILD)/$(1).elf: $(addprefix $(BUILD)/$(1)/,$(FW_SRCS:.cpp=.o))
 	$(AVRCXX) $(AVRLDFLAGS) $$^ -o $$@
 endef
 $(eval $(call fw_variant,telearm-fw,))
-# The same firmware with the command watchdog configured to detach (config.h TELEARM_TIMEOUT_DETACH):
-# the simavr tests check both timeout actions.
+# The default firmware detaches every servo when its command watchdog expires; this build holds the last
+# pulses instead (config.h TELEARM_TIMEOUT_HOLD). telearm-fw-detach names the default explicitly. The simavr
+# tests check both timeout actions.
 $(eval $(call fw_variant,telearm-fw-detach,-DTELEARM_TIMEOUT_DETACH=1))
+$(eval $(call fw_variant,telearm-fw-hold,-DTELEARM_TIMEOUT_HOLD=1))
 # A test build whose main loop hangs on a BEL byte: the simavr tests check the hardware watchdog with it.
 $(eval $(call fw_variant,telearm-fw-hang,-DTELEARM_TEST_HANG=1))
 # The same firmware at 1 Mbaud and 500 kbaud (config.h TELEARM_BAUD): simavr stream tests, bench/firmware.py.

@@ -19,12 +19,14 @@ constexpr uint32_t kBaud = TELEARM_BAUD;
 constexpr uint32_t kBaud = 115200UL;
 #endif
 
-// What the command watchdog does when it expires: keep the last pulses, or go limp.
+// What the command watchdog does when it expires: go limp (the default: a host that died must not leave the
+// servos driven), or keep the last pulses (TELEARM_TIMEOUT_HOLD, for a robot whose arms must not drop).
+// TELEARM_TIMEOUT_DETACH is still accepted and changes nothing.
 enum class TimeoutAction : uint8_t { Hold, Detach };
-#if defined(TELEARM_TIMEOUT_DETACH) && TELEARM_TIMEOUT_DETACH
-constexpr TimeoutAction kTimeoutAction = TimeoutAction::Detach;
-#else
+#if defined(TELEARM_TIMEOUT_HOLD) && TELEARM_TIMEOUT_HOLD
 constexpr TimeoutAction kTimeoutAction = TimeoutAction::Hold;
+#else
+constexpr TimeoutAction kTimeoutAction = TimeoutAction::Detach;
 #endif
 // Command watchdog at power-up in ms (0: off until the host sends <W,millis>).
 constexpr uint16_t kDefaultWatchdogMs = 0;

@@ -18,6 +18,7 @@ from telearm.links import avr
 ROOT = Path(__file__).resolve().parents[2]
 CONFIG_H = ROOT / "firmware" / "src" / "config.h"
 DETACH_ELF = avr.BUILD_DIR / "telearm-fw-detach.elf"
+HOLD_ELF = avr.BUILD_DIR / "telearm-fw-hold.elf"
 HANG_ELF = avr.BUILD_DIR / "telearm-fw-hang.elf"
 FAST_ELF = avr.BUILD_DIR / "telearm-fw-500k.elf"
 CYCLES_PER_US = avr.CPU_HZ // 1_000_000
@@ -129,8 +130,13 @@ def _skip_unless_available() -> None:
 @pytest.fixture(scope="session")
 def built() -> None:
     _skip_unless_available()
-    elfs = ("build/telearm-fw.elf", "build/telearm-fw-detach.elf", "build/telearm-fw-hang.elf",
-            "build/telearm-fw-500k.elf")
+    elfs = (
+        "build/telearm-fw.elf",
+        "build/telearm-fw-detach.elf",
+        "build/telearm-fw-hold.elf",
+        "build/telearm-fw-hang.elf",
+        "build/telearm-fw-500k.elf",
+    )
     avr.build((*elfs, "build/telearm-sim"))
 
 
@@ -145,7 +151,7 @@ def _open(elf: Path | None, baud: int = 115200) -> Iterator[Firmware]:
 
 @pytest.fixture(scope="module")
 def fw(built: None) -> Iterator[Firmware]:
-    """The default firmware (command watchdog action: hold), one simulator per test module."""
+    """The default firmware (command watchdog action: detach all), one simulator per test module."""
     yield from _open(None)
 
 
@@ -155,10 +161,10 @@ def fresh_fw(built: None) -> Iterator[Firmware]:
     yield from _open(None)
 
 
-@pytest.fixture
-def detach_fw(built: None) -> Iterator[Firmware]:
-    """The firmware built with TELEARM_TIMEOUT_DETACH (command watchdog action: detach all)."""
-    yield from _open(DETACH_ELF)
+@pytest.fixture(scope="module")
+def hold_fw(built: None) -> Iterator[Firmware]:
+    """The firmware built with TELEARM_TIMEOUT_HOLD (command watchdog action: hold the last pulses)."""
+    yield from _open(HOLD_ELF)
 
 
 @pytest.fixture

@@ -15,7 +15,7 @@ from pathlib import Path
 import pytest
 import serial
 
-from conftest import CYCLES_PER_US, DETACH_ELF, FRAME_CYCLES, channels
+from conftest import CYCLES_PER_US, DETACH_ELF, FRAME_CYCLES, HOLD_ELF, channels
 from telearm.links import avr
 from telearm.links.serial_link import SerialLink
 from telearm.protocols.telearm_ascii import encode_batch, encode_status
@@ -71,10 +71,10 @@ _STREAMER = textwrap.dedent(
 @pytest.mark.parametrize("elf", ["detach", "hold"])
 def test_a_killed_host_leaves_the_firmware_to_stop_the_servos(built: None, elf: str) -> None:
     """SIGKILL of the host (no rest, no goodbye): the watchdog the link switched on at open fires within its
-    time after the last move line; the detach build then stops every pulse, the default build holds."""
+    time after the last move line; the default (detach) build then stops every pulse, the hold build keeps them."""
     watchdog_ms = 300
     ids = ",".join(str(c.id) for c in channels())
-    with avr.avr_session(DETACH_ELF if elf == "detach" else None) as session:
+    with avr.avr_session(DETACH_ELF if elf == "detach" else HOLD_ELF) as session:
         host = subprocess.Popen(
             [sys.executable, "-c", _STREAMER, session.pty, ids, str(watchdog_ms)],
             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,

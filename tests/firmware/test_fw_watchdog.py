@@ -1,5 +1,5 @@
-"""The command watchdog in the real firmware: EVT TIMEOUT once after `millis` without a move, then hold
-(default build) or detach all (TELEARM_TIMEOUT_DETACH build); the next move re-arms it."""
+"""The command watchdog in the real firmware: EVT TIMEOUT once after `millis` without a move, then detach all
+(the default build) or hold (TELEARM_TIMEOUT_HOLD build); the next move re-arms it."""
 
 from __future__ import annotations
 
@@ -13,7 +13,8 @@ def _evt_cycle(fw: Firmware) -> int:
     return fw.reply_cycle(1)
 
 
-def test_timeout_holds_the_last_pulses(fw: Firmware) -> None:
+def test_timeout_holds_the_last_pulses_when_so_configured(hold_fw: Firmware) -> None:
+    fw = hold_fw
     ch = channels()[0]
     assert fw.command(f"<{ch.id},10.0,0>") == "OK 1"
     fw.session.wait_cycle(fw.reply_cycle(2) + 3 * FRAME_CYCLES)
@@ -51,8 +52,8 @@ def test_status_and_failed_lines_do_not_rearm(fw: Firmware) -> None:
     assert fw.command("<W,0>") == "OK 0"
 
 
-def test_timeout_detaches_when_so_configured(detach_fw: Firmware) -> None:
-    fw = detach_fw
+def test_timeout_detaches_by_default(fresh_fw: Firmware) -> None:
+    fw = fresh_fw
     line = "".join(f"<{c.id},60.0,0>" for c in channels())
     fw.port.write(b"<W,250>" + line.encode() + b"\n")
     assert fw.readline() == "OK 8"
