@@ -47,7 +47,7 @@ class EmulatedController:
         master_fd: int,
         ids: tuple[int, ...] = (1, 2, 3, 4, 5, 6, 7, 8),
         limits: tuple[float, float] = (0.0, 180.0),
-        timeout_action: str = "hold",
+        timeout_action: str = "detach",
         period_s: float = 0.02,
     ) -> None:
         if timeout_action not in ("hold", "detach"):
