@@ -28,6 +28,9 @@ def test_demo_runs_end_to_end_and_its_summary_is_sane(tmp_path: Path, capsys: py
         ["demo", "--speed", "0", "--quiet", "--controller", "emulator", "--json", str(out), "--plot", str(plot)]
     )
     assert rc == 0
+    printed = capsys.readouterr().out
+    header = printed.splitlines()[0]
+    assert "retarget kinematic, smoothing telearm" in header  # the defaults on Telebot, named
     s = json.loads(out.read_text())
     assert s["frames"] == 197 and s["tracked_frames"] == 197
     assert s["bad_frames"] == 0
@@ -46,7 +49,7 @@ def test_demo_runs_end_to_end_and_its_summary_is_sane(tmp_path: Path, capsys: py
     rest = {str(sv.id): sv.rest for sv in ROBOT.servos}
     assert {k: round(v[0], 1) for k, v in s["final_positions"].items()} == rest
     assert plot.stat().st_size > 10_000
-    assert "summary" in capsys.readouterr().out
+    assert "summary" in printed
 
 
 def test_angles_writes_one_row_per_frame(tmp_path: Path) -> None:

@@ -21,6 +21,7 @@ from telearm.cli.options import (
     build_pipeline,
     open_live_link,
     positive_baud,
+    resolve_retarget,
     robot_path,
     spec_from_args,
 )
@@ -263,8 +264,9 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 def cmd_demo(args: argparse.Namespace) -> int:
     seq = load_recording(str(args.input), args.format)
-    label = spec_from_args(args).label
+    spec = spec_from_args(args)
     robot = load_robot(robot_path(args.robot))
+    label = f"retarget {resolve_retarget(spec.retarget, robot, spec.filter)}, smoothing {spec.label}"
     with emulated_controller_for(robot, args.controller) as (port, name):
         name_in = Path(seq.source).name
         print(f"telearm demo: {name_in} ({len(seq)} frames), {label}, -> {name} on {port}")
