@@ -1,13 +1,14 @@
 """Pose fidelity, every case the issue names, and the docs/results.md section generated from it.
 
-    .venv/bin/python bench/pose_fidelity.py [--json out.json] [--docs docs/results.md]
+    .venv/bin/python bench/pose_fidelity.py [--json out.json] [--results docs/results.md]
 
 The robot (Telebot, default pipeline: kinematic retargeter, telearm filter) against motion capture: KERAAL CTK
 (Kinect v2 vs Vicon), DHP19's test takes with the kinect-v1 and the paper noise models, and the mocap itself as
 perfect input (no filter: the retargeting alone; and with the default filter). Beside each: the raw sensor's
-own segments and the paper's VA through the same robot. ``--docs`` rewrites the part of the file between
-the markers ``<!-- pose-fidelity:begin -->`` and ``<!-- pose-fidelity:end -->`` (appended if absent), so the
-numbers there are this script's output, never typed in.
+own segments and the paper's VA through the same robot. ``--results`` (or its old name ``--docs``) rewrites
+the part of the file between the markers ``<!-- bench/pose_fidelity.py: begin -->`` and
+``<!-- bench/pose_fidelity.py: end -->`` (appended with its heading if absent), so the numbers there are this
+script's output, never typed in.
 """
 
 from __future__ import annotations
@@ -16,11 +17,13 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from telearm.evaluation import pose_fidelity as pf
 from telearm.evaluation.groundtruth import DHP19_SPLITS, dhp19_skeleton, vicon_joint_skeleton
+from telearm.evaluation.results import PoseNoiseResult, PosePairResult
 from telearm.formats import read_dhp19, read_keraal_vicon, read_keraal_vicon_orientations
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -30,27 +33,49 @@ KERAAL = ROOT / "data" / "keraal"
 KINECT = KERAAL / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
 VICON = KERAAL / "G3-Vicon-CTK-P1T1-Unknown-C-0.txt"
 DHP19 = ROOT.parent / "shared" / "data" / "mocap" / "dhp19"
-BEGIN, END = "<!-- pose-fidelity:begin -->", "<!-- pose-fidelity:end -->"
+BEGIN, END = "<!-- bench/pose_fidelity.py: begin -->", "<!-- bench/pose_fidelity.py: end -->"
+HEADING = "## Pose fidelity: where the robot's arm points (issue 12)"
+COMMAND = "python bench/pose_fidelity.py --results docs/results.md"
 KEYS = (*pf.POSE_KEYS, "flips", "unreachable_arm_frames")
+
+
+@dataclass(frozen=True)
+class PoseBench:
+    """Every case the bench runs: KERAAL on Telebot and Poppy, DHP19 with each noise model, perfect input."""
+
+    keraal: PosePairResult
+    keraal_poppy: PosePairResult
+    #: "dhp19 FILE NOISE" -> result; empty without ../shared/data
+    dhp19: dict[str, PoseNoiseResult]
+    #: table rows of the perfect-input runs, "SOURCE, filter NAME" -> columns
+    perfect: dict[str, dict[str, Any]]
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "keraal": self.keraal.to_json(),
+            "keraal poppy": self.keraal_poppy.to_json(),
+            **{k: v.to_json() for k, v in self.dhp19.items()},
+            "perfect": self.perfect,
+        }
 
 
 def _say(msg: str) -> None:
     print(msg, file=sys.stderr, flush=True)
 
 
-def run(dhp19: Path = DHP19) -> dict[str, Any]:
-    out: dict[str, Any] = {}
+def run(dhp19: Path = DHP19) -> PoseBench:
     _say("KERAAL CTK")
-    out["keraal"] = pf.evaluate_pose_pair(KINECT, VICON, ROBOT)
+    keraal = pf.evaluate_pose_pair(KINECT, VICON, ROBOT)
     _say("KERAAL CTK on Poppy Humanoid")
-    out["keraal poppy"] = pf.evaluate_pose_pair(KINECT, VICON, POPPY)
+    keraal_poppy = pf.evaluate_pose_pair(KINECT, VICON, POPPY)
+    noisy: dict[str, PoseNoiseResult] = {}
     vicon, _ = vicon_joint_skeleton(read_keraal_vicon(VICON), read_keraal_vicon_orientations(VICON))
     perfect = {"KERAAL CTK Vicon": vicon}
     if dhp19.is_dir():
         for noise in ("kinect-v1", "paper"):
             for name in DHP19_SPLITS["test"]:
                 _say(f"DHP19 {name}, {noise} noise")
-                out[f"dhp19 {name} {noise}"] = pf.evaluate_pose_mocap_noise(dhp19 / name, ROBOT, noise=noise)
+                noisy[f"dhp19 {name} {noise}"] = pf.evaluate_pose_mocap_noise(dhp19 / name, ROBOT, noise=noise)
         for name in (*DHP19_SPLITS["train"], *DHP19_SPLITS["test"]):
             perfect[f"DHP19 {name}"] = dhp19_skeleton(read_dhp19(dhp19 / name))
     rows = {}
@@ -58,25 +83,23 @@ def run(dhp19: Path = DHP19) -> dict[str, Any]:
         for filt in ("none", pf.DEFAULT_FILTER):
             _say(f"perfect input: {label}, filter {filt}")
             r = pf.evaluate_perfect_input(seq, ROBOT, "kinematic", filt)
-            rows[f"{label}, filter {filt}"] = r["reachable"]["pooled"] | {
-                "flips": r["flips"],
-                "reachable_share": r["reachable_share"],
-                "rms_all_frames_deg": r["all"]["pooled"]["rms_deg"],
+            rows[f"{label}, filter {filt}"] = r.reachable.pooled.to_json() | {
+                "flips": r.flips,
+                "reachable_share": r.reachable_share,
+                "rms_all_frames_deg": r.all_frames.pooled.rms_deg,
             }
-    out["perfect"] = rows
-    return out
+    return PoseBench(keraal, keraal_poppy, noisy, rows)
 
 
 def _pooled(rows: dict[str, Any]) -> dict[str, Any]:
     return {n: r for n, r in rows.items() if n.endswith("pooled")}
 
 
-def markdown(res: dict[str, Any], command: str) -> str:
-    k = res["keraal"]
+def markdown(res: PoseBench, command: str = COMMAND) -> str:
+    """The section between the markers, markers included (the heading stays outside, in the file)."""
+    k = res.keraal
     lines = [
         BEGIN,
-        "## Pose fidelity: where the robot's arm points (issue 12)",
-        "",
         f"Generated by `{command}`; definitions in src/telearm/evaluation/pose_fidelity.py. "
         "The angle, in degrees, between each segment of the robot (Telebot; forward kinematics of the servo "
         "commands the pipeline actually sent) and the same segment of the motion capture, pooled over both "
@@ -87,34 +110,32 @@ def markdown(res: dict[str, Any], command: str) -> str:
         "directions. Beside it the raw sensor's own segments (what a perfect retargeter fed the sensor would "
         "score) and the paper's VA with the `telearm` filter, through the same robot.",
         "",
-        f"### KERAAL CTK, Kinect v2 against Vicon ({k['frames']} frames)",
+        f"### KERAAL CTK, Kinect v2 against Vicon ({k.frames} frames)",
         "",
         f"One constant rotation between the two torso definitions (Kinect: spine and hip line; Vicon: the pelvis "
-        f"target), fitted by least squares on the raw Kinect segments: {k['torso_rotation_deg']:.1f} degrees "
-        f"(mostly where each system puts its axes). Alignment: lag {k['alignment']['lag_frames']:.2f} frames, "
-        f"hand-height correlation {k['alignment']['peak']:.3f}.",
+        f"target), fitted by least squares on the raw Kinect segments: {k.torso_rotation_deg:.1f} degrees "
+        f"(mostly where each system puts its axes). Alignment: lag {k.alignment.lag_frames:.2f} frames, "
+        f"hand-height correlation {k.alignment.peak:.3f}.",
         "",
-        pf.markdown_table(pf.pose_rows(k, ["kinematic", "kinect", "paper"]), KEYS),
+        pf.markdown_table(pf.pose_rows(k.rows, ["kinematic", "kinect", "paper"]), KEYS),
         "",
         "The same take driving Poppy Humanoid's arms (robots/poppy_humanoid/poppy.toml, pooled rows):",
         "",
-        pf.markdown_table(_pooled(pf.pose_rows(res["keraal poppy"], ["kinematic", "kinect", "paper"])), KEYS),
+        pf.markdown_table(_pooled(pf.pose_rows(res.keraal_poppy.rows, ["kinematic", "kinect", "paper"])), KEYS),
         "",
     ]
-    dh = [key for key in res if key.startswith("dhp19 ")]
-    if dh:
+    if res.dhp19:
         lines += ["### DHP19 test takes with the noise models (exact truth, no rotation fitted)", ""]
-        for key in dh:
-            r = res[key]
-            lines += [f"`{Path(r['file']).name}`, {r['noise']} noise, seed {r['seed']}:", ""]
-            lines += [pf.markdown_table(pf.pose_rows(r, ["kinematic", "noisy", "paper"]), KEYS), ""]
+        for r in res.dhp19.values():
+            lines += [f"`{Path(r.file).name}`, {r.noise} noise, seed {r.seed}:", ""]
+            lines += [pf.markdown_table(pf.pose_rows(r.rows, ["kinematic", "noisy", "paper"]), KEYS), ""]
     lines += [
         "### The mocap itself as perfect input (kinematic retargeter)",
         "",
         "Scored on the frames where the retargeter reached the pose (per arm; `reachable_share`); "
         "`rms_all_frames_deg` includes the out-of-reach frames (Telebot's elbow bends 90 degrees at most).",
         "",
-        pf.markdown_table(res["perfect"], (*pf.POSE_KEYS, "flips", "reachable_share", "rms_all_frames_deg")),
+        pf.markdown_table(res.perfect, (*pf.POSE_KEYS, "flips", "reachable_share", "rms_all_frames_deg")),
         "",
         END,
     ]
@@ -128,25 +149,25 @@ def write_docs(path: Path, section: str) -> None:
         _, tail = rest.split(END, 1)
         text = head + section + tail
     else:
-        text = text.rstrip("\n") + "\n\n" + section + "\n"
+        text = text.rstrip("\n") + "\n\n" + HEADING + "\n\n" + section + "\n"
     path.write_text(text)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--json", default=None)
-    ap.add_argument("--docs", default=None, help="rewrite the pose-fidelity section of this markdown file")
+    ap.add_argument("--results", "--docs", dest="results", default=None, help="rewrite its section of this file")
     args = ap.parse_args()
     t0 = time.time()
     res = run()
-    section = markdown(res, "python bench/pose_fidelity.py --docs docs/results.md")
+    section = markdown(res)
     print(section)
     _say(f"done in {time.time() - t0:.0f} s")
-    if args.docs:
-        write_docs(Path(args.docs), section)
-        _say(f"wrote {args.docs}")
+    if args.results:
+        write_docs(Path(args.results), section)
+        _say(f"wrote {args.results}")
     if args.json:
-        Path(args.json).write_text(json.dumps(res, indent=1, default=lambda o: o.tolist()))
+        Path(args.json).write_text(json.dumps(res.to_json(), indent=1, default=lambda o: o.tolist()))
 
 
 if __name__ == "__main__":

@@ -84,7 +84,7 @@ def keraal_cases(
     test = [Case(f"{sensor_file} second half", raw, truth, idx, ~first, 30.0, sensor)]
     err = raw.values - truth
     bias = {c: float(np.nanmean(err[~first, k])) for k, c in enumerate(raw.channels)}
-    return train, test, {"frames": n, "test_bias_deg": bias, **info}
+    return train, test, {"frames": n, "test_bias_deg": bias, **info.to_json()}
 
 
 def msr_cases(ctx: BenchContext, names: tuple[str, ...]) -> list[Case]:

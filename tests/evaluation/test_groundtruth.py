@@ -145,13 +145,13 @@ def test_keraal_functional_truth_is_closer_to_the_kinect(project_data):
         pytest.skip("KERAAL sample not in data/keraal")
     sensor = read_skeletons(kin[0])
     truth, info = gt.keraal_truth(sensor, vic[0])
-    assert max(info["joint_centre_residual_mm"].values()) < 20.0
-    assert all(0.1 < f <= 1.0 for f in info["defined_fraction"].values())
+    assert max(info.joint_centre_residual_mm.values()) < 20.0
+    assert all(0.1 < f <= 1.0 for f in info.defined_fraction.values())
     raw = PaperVectorizer().sequence(sensor).values
     stand_in = gt.resample_index(
         PaperVectorizer().sequence(gt.vicon_arm_skeleton(read_keraal_vicon(vic[0]))).values,
         len(sensor),
-        shift=info["alignment"]["lag_frames"],
+        shift=info.alignment.lag_frames,
     )
     for c in ("right.alpha", "left.alpha", "right.delta", "left.delta"):
         k = PAPER_CHANNELS.index(c)
@@ -168,8 +168,8 @@ def test_alignment_finds_a_known_shift(shift):
     mocap = signal(np.linspace(0, n_k - 1, n_m))
     kinect = signal(t_k - shift)  # the Kinect sees the same motion ``shift`` frames later
     al = gt.align(kinect, mocap)
-    assert al["lag_frames"] == pytest.approx(shift, abs=0.1)
-    assert al["peak"] > 0.99
+    assert al.lag_frames == pytest.approx(shift, abs=0.1)
+    assert al.peak > 0.99
 
 
 def test_resample_index_spans_and_shifts():
@@ -202,23 +202,23 @@ def test_keraal_sample_pair(project_data):
     if not kin or not vic:
         pytest.skip("KERAAL sample not in data/keraal")
     res = gt.evaluate_pair(kin[0], vic[0])
-    assert res["alignment"]["peak"] > 0.9  # hand height agrees across the two systems
-    assert abs(res["alignment"]["lag_frames"]) < 10
-    for kind in ("raw", "filtered"):
-        assert set(res[kind]["channels"]) == set(PAPER_CHANNELS)
+    assert res.truth.alignment.peak > 0.9  # hand height agrees across the two systems
+    assert abs(res.truth.alignment.lag_frames) < 10
+    for scores in (res.raw, res.filtered):
+        assert set(scores.channels) == set(PAPER_CHANNELS)
 
 
 def test_dhp19_with_noise_and_msr_file(shared_data):
     res = gt.evaluate_mocap_noise(shared_data / "mocap" / "dhp19" / "S1_1_3.mat", noise="none")
     # Without noise (and without latency) the VA on the resampled mocap is its own truth.
-    assert res["raw"]["channels"]["right.beta"]["mae_deg"] < 1e-9
+    assert res.raw.channels["right.beta"]["mae_deg"] < 1e-9
     # In this take the right forearm hangs straight down throughout: its Gamma is never defined, never scored.
-    assert res["defined_fraction"]["right.gamma"] == 0.0
-    assert res["raw"]["channels"]["right.gamma"]["n_valid"] == 0
-    assert res["defined_fraction"]["right.beta"] > 0.9
+    assert res.defined_fraction["right.gamma"] == 0.0
+    assert res.raw.channels["right.gamma"]["n_valid"] == 0
+    assert res.defined_fraction["right.beta"] > 0.9
     f = gt.evaluate_file(shared_data / "kinect_v1" / "msr_action3d" / "a01_s01_e01_skeleton3D.txt")
-    assert f["fps"] == pytest.approx(15.0)
-    rb = f["channels"]["right.beta"]
+    assert f.fps == pytest.approx(15.0)
+    rb = f.channels["right.beta"]
     assert rb["jitter_deg"] < rb["jitter_raw_deg"]
 
 
@@ -230,6 +230,6 @@ def test_keraal_splits_score_disjoint_halves(project_data):
     full = gt.evaluate_pair(kin[0], vic[0])
     train = gt.evaluate_pair(kin[0], vic[0], split="train")
     test = gt.evaluate_pair(kin[0], vic[0], split="test")
-    n = lambda r: r["raw"]["channels"]["right.delta"]["n_valid"]  # noqa: E731
+    n = lambda r: r.raw.channels["right.delta"]["n_valid"]  # noqa: E731
     assert n(train) + n(test) == n(full)
     assert abs(n(train) - n(test)) <= 2

@@ -52,25 +52,25 @@ def test_fit_rotation_recovers_a_known_rotation_and_flips_are_counted() -> None:
     robot = operator.copy()
     robot[3, 0] = -robot[3, 0]  # one frame the robot's upper arm turns round: two jumps (there and back)
     assert flips(robot, operator).tolist() == [2, 0, 0, 0]
-    assert summarise(np.array([0.0, 10.0, 40.0, np.nan]))["over_30"] == pytest.approx(1 / 3)
+    assert summarise(np.array([0.0, 10.0, 40.0, np.nan])).over_30 == pytest.approx(1 / 3)
 
 
 def test_keraal_ctk_kinematic_beats_the_paper_and_the_sensor_floor_on_rms_and_p90() -> None:
     # The claims, measured on the take shipped with the project (docs/results.md has the numbers).
     res = evaluate_pose_pair(KINECT, VICON, ROBOT)
-    rows = res["rows"]
-    kin, raw, paper = rows["kinematic"]["pooled"], rows["kinect"]["pooled"], rows["paper"]["pooled"]
-    assert kin["n"] == raw["n"] == paper["n"] == 4 * 196  # every frame with a valid mocap pose, four segments
-    assert kin["rms_deg"] < raw["rms_deg"] and kin["p90_deg"] < raw["p90_deg"]
-    assert paper["median_deg"] > 3 * kin["median_deg"] and paper["over_30"] > 0.5  # the folds
-    assert rows["kinematic"]["flips"] == 0 and rows["paper"]["flips"] > 0
+    rows = res.rows
+    kin, raw, paper = rows["kinematic"].score.pooled, rows["kinect"].score.pooled, rows["paper"].score.pooled
+    assert kin.n == raw.n == paper.n == 4 * 196  # every frame with a valid mocap pose, four segments
+    assert kin.rms_deg < raw.rms_deg and kin.p90_deg < raw.p90_deg
+    assert paper.median_deg > 3 * kin.median_deg and paper.over_30 > 0.5  # the folds
+    assert rows["kinematic"].flips == 0 and rows["paper"].flips > 0
 
 
 def test_the_mocap_itself_as_perfect_input_is_reproduced_where_reachable() -> None:
     vicon, _ = vicon_joint_skeleton(read_keraal_vicon(VICON), read_keraal_vicon_orientations(VICON))
     res = evaluate_perfect_input(vicon, ROBOT, "kinematic", "none")
-    assert res["reachable"]["pooled"]["rms_deg"] <= 2.0 and res["flips"] == 0
-    assert 0.5 < res["reachable_share"] < 1.0  # Telebot's elbow bends 90 degrees: hands to the face are out
+    assert res.reachable.pooled.rms_deg <= 2.0 and res.flips == 0
+    assert 0.5 < res.reachable_share < 1.0  # Telebot's elbow bends 90 degrees: hands to the face are out
 
 
 def test_angles_writes_operator_and_robot_directions(tmp_path: Path) -> None:

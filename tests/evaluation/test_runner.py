@@ -27,15 +27,15 @@ def test_train_and_test_seeds_are_disjoint_and_calibrated_on_train():
 
 def test_evaluate_returns_per_channel_and_overall():
     res = evaluate("none", {}, "fig6", noise="none", seeds=[0])
-    assert res["primary"] == ["right.alpha", "left.alpha"]
-    assert set(res["raw"]["channels"]) == {
+    assert res.primary == ("right.alpha", "left.alpha")
+    assert set(res.raw.channels) == {
         f"{a}.{b}" for a in ("right", "left") for b in ("alpha", "beta", "gamma", "delta")
     }
-    over = res["raw"]["overall"]
+    over = res.raw.overall
     # No Gaussian noise, but the preset 'none' has no latency either: the VA is exact.
     assert over["mae_deg"] < 1e-6 and over["paper_l1"] == pytest.approx(1.0)
     noisy = evaluate("paper-lkf", {}, "fig6", noise="paper", seeds=[100])
-    assert noisy["filtered"]["overall"]["jitter_residual_deg"] < noisy["raw"]["overall"]["jitter_residual_deg"]
+    assert noisy.filtered.overall["jitter_residual_deg"] < noisy.raw.overall["jitter_residual_deg"]
 
 
 def test_run_is_reproducible_from_its_seed():

@@ -44,7 +44,7 @@ def test_without_a_joint_stage_the_filter_sees_the_raw_angles():
     run = run_scenario("fig6", "paper-lkf", seed=100, noise="kinect-v1")
     direct = make_filter("paper-lkf").run(run.raw)
     np.testing.assert_array_equal(run.filtered.values, direct.values)
-    assert evaluate("paper-lkf", scenario="fig6", seeds=[100])["joint_filter"] == "none"
+    assert evaluate("paper-lkf", scenario="fig6", seeds=[100]).joint_filter == "none"
 
 
 def test_labels():
@@ -60,6 +60,6 @@ def test_eval_cli_joint_filter_alone_runs_no_angle_filter(tmp_path, capsys):
     data = json.loads(out.read_text())
     assert data["filter"] == "none" and data["joint_filter"] == "holt"
     expected = evaluate("none", scenario="fig6", seeds=[100], joint_filter="holt")
-    assert data["filtered"]["overall"]["rmse_deg"] == pytest.approx(expected["filtered"]["overall"]["rmse_deg"])
+    assert data["filtered"]["overall"]["rmse_deg"] == pytest.approx(expected.filtered.overall["rmse_deg"])
     with pytest.raises(ValueError, match="unknown joint smoother"):
         main(["eval", "scenario", "fig6", "--seed", "100", "--joint-filter", "bogus"])

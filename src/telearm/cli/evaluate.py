@@ -60,11 +60,11 @@ def _cmd_scenario(a: argparse.Namespace) -> int:
         timing_jitter=a.timing_jitter,
         **sm,
     )
-    rows = {"raw": res["raw"]["overall"], label(sm["filter_name"], sm["joint_filter"]): res["filtered"]["overall"]}
-    print(f"scenario {a.name}, noise {a.noise}, seeds {res['seeds']}, channels {', '.join(res['primary'])}")
+    rows = {"raw": res.raw.overall, label(sm["filter_name"], sm["joint_filter"]): res.filtered.overall}
+    print(f"scenario {a.name}, noise {a.noise}, seeds {list(res.seeds)}, channels {', '.join(res.primary)}")
     print(format_table(rows))
     _progress(f"done in {time.time() - t0:.1f} s")
-    _write_json(a.json, res)
+    _write_json(a.json, res.to_json())
     return 0
 
 
@@ -73,19 +73,17 @@ def _cmd_pair(a: argparse.Namespace) -> int:
 
     sm = _smoothing(a)
     res = evaluate_pair(a.kinect, a.mocap, progress=_progress, **sm)
-    print(
-        f"alignment: lag {res['alignment']['lag_frames']:.2f} frames, peak correlation "
-        f"{res['alignment']['peak']:.3f}"
-    )
-    residuals = ", ".join(f"{j} {v:.1f}" for j, v in res["joint_centre_residual_mm"].items())
+    truth = res.truth
+    print(f"alignment: lag {truth.alignment.lag_frames:.2f} frames, peak correlation {truth.alignment.peak:.3f}")
+    residuals = ", ".join(f"{j} {v:.1f}" for j, v in truth.joint_centre_residual_mm.items())
     print(f"mocap joint centres (functional), residual mm: {residuals}")
-    defined = ", ".join(f"{c} {v:.0%}" for c, v in res["defined_fraction"].items())
+    defined = ", ".join(f"{c} {v:.0%}" for c, v in truth.defined_fraction.items())
     print(f"frames scored (angle defined in the mocap): {defined}")
-    for kind in ("raw", "filtered"):
+    for kind, scores in (("raw", res.raw), ("filtered", res.filtered)):
         name = label(sm["filter_name"], sm["joint_filter"]) if kind == "filtered" else "VA"
         print(f"\n{kind} ({name}) vs mocap")
-        print(format_table(res[kind]["channels"]))
-    _write_json(a.json, res)
+        print(format_table(scores.channels))
+    _write_json(a.json, res.to_json())
     return 0
 
 
@@ -93,13 +91,13 @@ def _cmd_file(a: argparse.Namespace) -> int:
     from telearm.evaluation.groundtruth import evaluate_file
 
     res = evaluate_file(a.input, cutoff_hz=a.cutoff, **_smoothing(a))
-    print(f"{a.input}: {res['frames']} frames, reference: zero-phase Butterworth, cutoff {a.cutoff} Hz")
+    print(f"{a.input}: {res.frames} frames, reference: zero-phase Butterworth, cutoff {a.cutoff} Hz")
     print(
         format_table(
-            res["channels"], ("jitter_deg", "jitter_raw_deg", "lag_xcorr_frames", "mae_deg", "rmse_deg", "n_nan")
+            res.channels, ("jitter_deg", "jitter_raw_deg", "lag_xcorr_frames", "mae_deg", "rmse_deg", "n_nan")
         )
     )
-    _write_json(a.json, res)
+    _write_json(a.json, res.to_json())
     return 0
 
 
@@ -112,10 +110,10 @@ def _cmd_calibrate(a: argparse.Namespace) -> int:
         print(f"paper noise level {level:.4f} (raw accuracy {acc:.4f} on the train seeds)")
     else:
         rows = calibrate_lkf(progress=_progress)
-        res = {"grid": rows}
+        res = {"grid": [r.to_json() for r in rows]}
         print(
             format_table(
-                {f"#{i + 1}": r for i, r in enumerate(rows[:10])},
+                {f"#{i + 1}": r.to_json() for i, r in enumerate(rows[:10])},
                 ("ExpM", "Err", "window", "accuracy", "lag_frames"),
             )
         )
@@ -136,28 +134,30 @@ def _cmd_readings(a: argparse.Namespace) -> int:
 def _cmd_pose(a: argparse.Namespace) -> int:
     from telearm.cli.options import DEFAULT_FILTER, robot_path
     from telearm.evaluation import pose_fidelity as pf
+    from telearm.evaluation.results import PoseNoiseResult, PosePairResult
 
     name = a.filter or DEFAULT_FILTER
     params = parse_params(a.param)
     check_filter_params(name, params)
     robot = robot_path(a.robot)
     other = [r for r in ("kinematic", "paper") if r != a.retarget]
+    res: PosePairResult | PoseNoiseResult
     if a.kinect:
         res = pf.evaluate_pose_pair(a.kinect, a.mocap, robot, [a.retarget, *other], name, params)
         print(
-            f"{res['sensor']} against {res['mocap']} on {res['robot']}; filter {name}; alignment lag "
-            f"{res['alignment']['lag_frames']:.2f} frames (peak {res['alignment']['peak']:.3f}); one constant "
+            f"{res.sensor} against {res.mocap} on {res.robot}; filter {name}; alignment lag "
+            f"{res.alignment.lag_frames:.2f} frames (peak {res.alignment.peak:.3f}); one constant "
             f"rotation between the torso frames (Kinect spine + hips, Vicon pelvis target), fitted by least "
-            f"squares on the raw Kinect segments: {res['torso_rotation_deg']:.1f} deg"
+            f"squares on the raw Kinect segments: {res.torso_rotation_deg:.1f} deg"
         )
         order = [a.retarget, "kinect", *other]
     else:
         res = pf.evaluate_pose_mocap_noise(a.mocap, robot, [a.retarget, *other], a.noise, a.seed, name, params)
-        print(f"{res['file']} with the {a.noise} noise model (seed {a.seed}) on {res['robot']}; filter {name}")
+        print(f"{res.file} with the {a.noise} noise model (seed {a.seed}) on {res.robot}; filter {name}")
         order = [a.retarget, "noisy", *other]
     print("angle between the robot's segments (FK of the servo commands sent) and the mocap's, degrees")
-    print(format_table(pf.pose_rows(res, order), (*pf.POSE_KEYS, "flips", "unreachable_arm_frames")))
-    _write_json(a.json, res)
+    print(format_table(pf.pose_rows(res.rows, order), (*pf.POSE_KEYS, "flips", "unreachable_arm_frames")))
+    _write_json(a.json, res.to_json())
     return 0
 
 

@@ -19,6 +19,7 @@ import numpy as np
 from telearm.angles import AngleSequence
 from telearm.evaluation.metrics import DEFAULT_READING, lag_xcorr, paper_accuracy
 from telearm.evaluation.noise import KinectNoise, preset
+from telearm.evaluation.results import LkfGridPoint
 from telearm.evaluation.scenarios import make_scenario
 from telearm.filters.paper_lkf import PaperLKF
 from telearm.vectorize import make_vectorizer
@@ -85,7 +86,7 @@ def calibrate_lkf(
     seeds: Sequence[int] = TRAIN_SEEDS,
     grid: dict[str, tuple[float, ...]] | None = None,
     progress: Callable[[str], None] | None = None,
-) -> list[dict[str, Any]]:
+) -> list[LkfGridPoint]:
     """Every grid point's mean accuracy and lag on Fig. 6 (train seeds), best first."""
     model = noise or preset("paper")
     g = grid or LKF_GRID
@@ -100,18 +101,10 @@ def calibrate_lkf(
             for k in range(out.values.shape[1]):
                 accs.append(paper_accuracy(out.values[:, k], truth.values[:, k]))
                 lags.append(lag_xcorr(out.values[:, k], truth.values[:, k])[0])
-        rows.append(
-            {
-                "ExpM": expm,
-                "Err": err,
-                "window": int(window),
-                "accuracy": float(np.mean(accs)),
-                "lag_frames": float(np.mean(lags)),
-            }
-        )
+        rows.append(LkfGridPoint(expm, err, int(window), float(np.mean(accs)), float(np.mean(lags))))
         if progress and (i + 1) % 20 == 0:
-            progress(f"[{i + 1}/{len(combos)}] best so far {max(r['accuracy'] for r in rows):.4f}")
-    rows.sort(key=lambda r: -r["accuracy"])
+            progress(f"[{i + 1}/{len(combos)}] best so far {max(r.accuracy for r in rows):.4f}")
+    rows.sort(key=lambda r: -r.accuracy)
     return rows
 
 

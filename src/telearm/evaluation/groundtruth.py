@@ -32,6 +32,7 @@ is reported as the alignment quality.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +45,16 @@ from telearm.angles import PAPER_CHANNELS, AngleSequence
 from telearm.evaluation.metrics import jitter_residual, lag_xcorr, metrics
 from telearm.evaluation.mocap_check import warn_arm_findings
 from telearm.evaluation.noise import KinectNoise, preset
+from telearm.evaluation.results import (
+    Alignment,
+    ChannelScores,
+    FileResult,
+    KeraalTruth,
+    Metrics,
+    MocapNoiseResult,
+    PairResult,
+    PairSeries,
+)
 from telearm.evaluation.smoothing import smoothed
 from telearm.skeleton import CANONICAL, CANONICAL_JOINTS, SkeletonSequence, to_canonical
 from telearm.vectorize import make_vectorizer
@@ -203,7 +214,7 @@ def defined_truth(
     return _where_defined(resample_index(values, n_out, shift=shift), resample_index(ratio, n_out, shift))
 
 
-def keraal_truth(sensor: SkeletonSequence, mocap_path: str | Path) -> tuple[FloatArray, dict[str, Any]]:
+def keraal_truth(sensor: SkeletonSequence, mocap_path: str | Path) -> tuple[FloatArray, KeraalTruth]:
     """The KERAAL Vicon's defined paper angles on the sensor's frames, and how they were obtained: the
     alignment (lag, peak), the joint centres' residuals, the fraction of frames scored per channel."""
     from telearm.formats import read_keraal_vicon, read_keraal_vicon_orientations
@@ -212,14 +223,14 @@ def keraal_truth(sensor: SkeletonSequence, mocap_path: str | Path) -> tuple[Floa
         read_keraal_vicon(mocap_path), read_keraal_vicon_orientations(mocap_path)
     )
     al = align(hand_height(to_canonical(sensor)), hand_height(vicon))
-    shift = al["lag_frames"] if np.isfinite(al["lag_frames"]) else 0.0
+    shift = al.lag_frames if np.isfinite(al.lag_frames) else 0.0
     truth = defined_truth(vicon, len(sensor), shift)
-    info = {
-        "alignment": al,
-        "mocap_frames": len(vicon),
-        "joint_centre_residual_mm": {k: 1000.0 * v for k, v in residuals.items()},
-        "defined_fraction": {c: float(np.isfinite(truth[:, k]).mean()) for k, c in enumerate(PAPER_CHANNELS)},
-    }
+    info = KeraalTruth(
+        alignment=al,
+        mocap_frames=len(vicon),
+        joint_centre_residual_mm={k: 1000.0 * v for k, v in residuals.items()},
+        defined_fraction={c: float(np.isfinite(truth[:, k]).mean()) for k, c in enumerate(PAPER_CHANNELS)},
+    )
     return truth, info
 
 
@@ -245,12 +256,12 @@ def resample_index(values: FloatArray, n_out: int, shift: float = 0.0, max_gap: 
     return out.reshape((n_out, *v.shape[1:]))
 
 
-def align(target: FloatArray, other: FloatArray, max_lag: int = 30) -> dict[str, float]:
+def align(target: FloatArray, other: FloatArray, max_lag: int = 30) -> Alignment:
     """Delay (target frames) of ``target`` behind ``other`` after resampling ``other`` onto its frame count,
     and the cross-correlation peak (1 = perfect)."""
     rs = resample_index(other, len(target))
     lag, peak = lag_xcorr(np.asarray(target, dtype=np.float64), rs, max_lag)
-    return {"lag_frames": lag, "peak": peak}
+    return Alignment(lag, peak)
 
 
 def hand_height(seq: SkeletonSequence) -> FloatArray:
@@ -268,8 +279,8 @@ def hand_height(seq: SkeletonSequence) -> FloatArray:
     return out
 
 
-def _score_channels(est: AngleSequence, truth: FloatArray, fps: float) -> dict[str, dict[str, float]]:
-    return {c: metrics(est.values[:, k], truth[:, k], fps=fps) for k, c in enumerate(est.channels)}
+def _score_channels(est: AngleSequence, truth: FloatArray, fps: float) -> ChannelScores:
+    return ChannelScores({c: metrics(est.values[:, k], truth[:, k], fps=fps) for k, c in enumerate(est.channels)})
 
 
 def evaluate_pair(
@@ -282,7 +293,7 @@ def evaluate_pair(
     split: str = "all",
     joint_filter: str = "none",
     joint_params: Mapping[str, Any] | None = None,
-) -> dict[str, Any]:
+) -> PairResult:
     """A sensor recording (Kinect v2 or BlazePose) scored against the KERAAL Vicon, raw VA and filtered.
 
     ``split`` (KERAAL_SPLITS) scores only that part of the recording, for tuning on one half and reporting
@@ -292,7 +303,7 @@ def evaluate_pair(
     sensor = kinect if kinect is not None else read_skeletons(kinect_path)
     truth, info = keraal_truth(sensor, mocap_path)
     if progress:
-        progress(f"read {len(sensor)} sensor frames and {info['mocap_frames']} mocap frames")
+        progress(f"read {len(sensor)} sensor frames and {info.mocap_frames} mocap frames")
     va = make_vectorizer("paper")
     raw = va.sequence(sensor)
     filtered = smoothed(sensor, raw, va, filter_name, params, joint_filter, joint_params)
@@ -302,21 +313,21 @@ def evaluate_pair(
     keep = np.zeros(len(sensor), dtype=bool)
     keep[round(lo * len(sensor)) : round(hi * len(sensor))] = True
     truth = np.where(keep[:, None], truth, np.nan)
-    info["defined_fraction"] = {c: float(np.isfinite(truth[keep, k]).mean()) for k, c in enumerate(PAPER_CHANNELS)}
-    return {
-        "split": split,
-        "sensor": str(kinect_path),
-        "mocap": str(mocap_path),
-        "frames": len(sensor),
-        **info,
-        "filter": filter_name,
-        "params": dict(params or {}),
-        "joint_filter": joint_filter,
-        "joint_params": dict(joint_params or {}),
-        "raw": {"channels": _score_channels(raw, truth, fps)},
-        "filtered": {"channels": _score_channels(filtered, truth, fps)},
-        "series": {"truth": truth, "raw": raw.values, "filtered": filtered.values, "channels": raw.channels},
-    }
+    defined = {c: float(np.isfinite(truth[keep, k]).mean()) for k, c in enumerate(PAPER_CHANNELS)}
+    return PairResult(
+        split=split,
+        sensor=str(kinect_path),
+        mocap=str(mocap_path),
+        frames=len(sensor),
+        truth=replace(info, defined_fraction=defined),
+        filter_name=filter_name,
+        params=dict(params or {}),
+        joint_filter=joint_filter,
+        joint_params=dict(joint_params or {}),
+        raw=_score_channels(raw, truth, fps),
+        filtered=_score_channels(filtered, truth, fps),
+        series=PairSeries(truth, raw.values, filtered.values, raw.channels),
+    )
 
 
 def dhp19_skeleton(seq: SkeletonSequence, fps: float = 30.0, distance: float = 2.0) -> SkeletonSequence:
@@ -363,7 +374,7 @@ def evaluate_mocap_noise(
     seed: int = 0,
     joint_filter: str = "none",
     joint_params: Mapping[str, Any] | None = None,
-) -> dict[str, Any]:
+) -> MocapNoiseResult:
     """DHP19 motion: exact angles from the mocap, the Kinect noise model on the positions, raw and filtered;
     scored where the clean angle is defined (``defined_angles``: some DHP19 takes hold a forearm straight down
     throughout, so one Gamma is undefined on every frame)."""
@@ -376,13 +387,13 @@ def evaluate_mocap_noise(
     truth = defined_angles(clean, va)
     raw = va.sequence(noisy)
     filtered = smoothed(noisy, raw, va, filter_name, params, joint_filter, joint_params)
-    return {
-        "file": str(path),
-        "frames": len(clean),
-        "defined_fraction": {c: float(np.isfinite(truth[:, k]).mean()) for k, c in enumerate(raw.channels)},
-        "raw": {"channels": _score_channels(raw, truth, 30.0)},
-        "filtered": {"channels": _score_channels(filtered, truth, 30.0)},
-    }
+    return MocapNoiseResult(
+        file=str(path),
+        frames=len(clean),
+        defined_fraction={c: float(np.isfinite(truth[:, k]).mean()) for k, c in enumerate(raw.channels)},
+        raw=_score_channels(raw, truth, 30.0),
+        filtered=_score_channels(filtered, truth, 30.0),
+    )
 
 
 def zero_phase_reference(values: FloatArray, fps: float, cutoff_hz: float = 2.0, order: int = 2) -> FloatArray:
@@ -411,7 +422,7 @@ def evaluate_file(
     seq: SkeletonSequence | None = None,
     joint_filter: str = "none",
     joint_params: Mapping[str, Any] | None = None,
-) -> dict[str, Any]:
+) -> FileResult:
     """A recording without truth: jitter of raw and filtered, and the filter's lag, against the reference."""
     from telearm.formats import read_skeletons
 
@@ -422,10 +433,10 @@ def evaluate_file(
     fps = float(1.0 / np.median(dt[dt > 0])) if np.any(dt > 0) else 30.0
     ref = zero_phase_reference(raw.values, fps, cutoff_hz)
     filtered = smoothed(s, raw, va, filter_name, params, joint_filter, joint_params)
-    channels = {}
+    channels: dict[str, Metrics] = {}
     for k, c in enumerate(raw.channels):
         m = metrics(filtered.values[:, k], ref[:, k], fps=fps, max_lag=int(fps))
         m["jitter_deg"] = jitter_residual(filtered.values[:, k], ref[:, k])
         m["jitter_raw_deg"] = jitter_residual(raw.values[:, k], ref[:, k])
         channels[c] = m
-    return {"file": str(path), "frames": len(s), "fps": fps, "cutoff_hz": cutoff_hz, "channels": channels}
+    return FileResult(file=str(path), frames=len(s), fps=fps, cutoff_hz=cutoff_hz, channels=channels)

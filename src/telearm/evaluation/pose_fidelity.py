@@ -43,6 +43,14 @@ from telearm.evaluation.groundtruth import (
     vicon_joint_skeleton,
 )
 from telearm.evaluation.noise import KinectNoise, preset
+from telearm.evaluation.results import (
+    ErrorSummary,
+    PerfectInputResult,
+    PoseNoiseResult,
+    PosePairResult,
+    PoseRow,
+    PoseScore,
+)
 from telearm.filters import make_joint_smoother
 from telearm.kinematics import RobotModel, load_robot_model
 from telearm.pipeline import BatchResult, Pipeline
@@ -113,22 +121,22 @@ def flips(robot: FloatArray, operator: FloatArray) -> NDArray[np.int64]:
 # -- scores ---------------------------------------------------------------------------------------------------
 
 
-def summarise(errors: FloatArray) -> dict[str, float]:
+def summarise(errors: FloatArray) -> ErrorSummary:
     """Median, RMS, p90 (degrees) and share over ``OVER_DEG`` of finite errors; ``n`` frames scored."""
     e = np.asarray(errors, dtype=np.float64).ravel()
     e = e[np.isfinite(e)]
     if e.size == 0:
-        return {"median_deg": np.nan, "rms_deg": np.nan, "p90_deg": np.nan, "over_30": np.nan, "n": 0}
-    return {
-        "median_deg": float(np.median(e)),
-        "rms_deg": float(np.sqrt(np.mean(e * e))),
-        "p90_deg": float(np.percentile(e, 90)),
-        "over_30": float(np.mean(e > OVER_DEG)),
-        "n": int(e.size),
-    }
+        return ErrorSummary(np.nan, np.nan, np.nan, np.nan, 0)
+    return ErrorSummary(
+        median_deg=float(np.median(e)),
+        rms_deg=float(np.sqrt(np.mean(e * e))),
+        p90_deg=float(np.percentile(e, 90)),
+        over_30=float(np.mean(e > OVER_DEG)),
+        n=int(e.size),
+    )
 
 
-def score(directions: FloatArray, truth: FloatArray, mask: NDArray[np.bool_] | None = None) -> dict[str, Any]:
+def score(directions: FloatArray, truth: FloatArray, mask: NDArray[np.bool_] | None = None) -> PoseScore:
     """Errors of ``directions`` against ``truth`` (T, 4, 3): pooled and per segment, over frames where the
     truth is valid (and ``mask``, (T, 4), if given). A missing direction where the truth is valid counts in
     ``n_nan``."""
@@ -137,9 +145,8 @@ def score(directions: FloatArray, truth: FloatArray, mask: NDArray[np.bool_] | N
         valid &= mask
     err = np.where(valid, angle_deg(directions, truth), np.nan)
     missing = valid & ~np.isfinite(directions).all(axis=-1)
-    out: dict[str, Any] = {"pooled": summarise(err), "n_nan": int(missing.sum())}
-    out["segments"] = {s: summarise(err[:, k]) for k, s in enumerate(SEGMENTS)}
-    return out
+    segments = {s: summarise(err[:, k]) for k, s in enumerate(SEGMENTS)}
+    return PoseScore(summarise(err), int(missing.sum()), segments)
 
 
 # -- the pipelines --------------------------------------------------------------------------------------------
@@ -188,15 +195,16 @@ def _rows(
     retargets: Sequence[str],
     smoothing: Mapping[str, Any],
     raw_name: str = "kinect",
-) -> dict[str, Any]:
-    rows: dict[str, Any] = {raw_name: score(raw, truth) | {"flips": int(flips(raw, truth).sum())}}
+) -> dict[str, PoseRow]:
+    rows = {raw_name: PoseRow(score(raw, truth), int(flips(raw, truth).sum()))}
     for name in retargets:
         d = drive(seq, robot, model, name, **smoothing)
-        row = score(d.directions, truth)
-        row["flips"] = int(flips(d.directions, truth).sum())
-        row["unreachable_arm_frames"] = int(d.batch.unreachable.sum()) if len(d.batch.unreachable) else 0
-        row["rejected_joints"] = int(d.batch.counters.rejected)
-        rows[name] = row
+        rows[name] = PoseRow(
+            score(d.directions, truth),
+            flips=int(flips(d.directions, truth).sum()),
+            unreachable_arm_frames=int(d.batch.unreachable.sum()) if len(d.batch.unreachable) else 0,
+            rejected_joints=int(d.batch.counters.rejected),
+        )
     return rows
 
 
@@ -235,7 +243,7 @@ def evaluate_pose_pair(
     params: Mapping[str, Any] | None = None,
     joint_filter: str = "none",
     joint_params: Mapping[str, Any] | None = None,
-) -> dict[str, Any]:
+) -> PosePairResult:
     """KERAAL: the robot's segments (each retargeter) and the raw Kinect's against the Vicon's (module doc)."""
     from telearm.formats import read_keraal_vicon, read_keraal_vicon_orientations, read_skeletons
 
@@ -245,7 +253,7 @@ def evaluate_pose_pair(
     mocap, residuals = mocap_directions(vicon, orientations)
     skel, _ = vicon_joint_skeleton(vicon, orientations)
     al = align(hand_height(to_canonical(sensor)), hand_height(skel))
-    shift = al["lag_frames"] if np.isfinite(al["lag_frames"]) else 0.0
+    shift = al.lag_frames if np.isfinite(al.lag_frames) else 0.0
     mocap_k = unit(resample_index(mocap, len(sensor), shift=shift))
     raw = arm_pose(sensor.positions, sensor.confidence, sensor.joint_set).directions
     c = fit_rotation(raw, mocap_k)
@@ -254,18 +262,17 @@ def evaluate_pose_pair(
     rows = _rows(
         sensor, truth, raw, r, model, retargets, _smoothing(filter_name, params, joint_filter, joint_params)
     )
-    return {
-        "kind": "pair",
-        "sensor": str(kinect_path),
-        "mocap": str(mocap_path),
-        "robot": r.name,
-        "frames": len(sensor),
-        "alignment": al,
-        "torso_rotation_deg": float(np.degrees(c.magnitude())),
-        "joint_centre_residual_mm": {k: 1000.0 * v for k, v in residuals.items()},
-        "filter": filter_name,
-        "rows": rows,
-    }
+    return PosePairResult(
+        sensor=str(kinect_path),
+        mocap=str(mocap_path),
+        robot=r.name,
+        frames=len(sensor),
+        alignment=al,
+        torso_rotation_deg=float(np.degrees(c.magnitude())),
+        joint_centre_residual_mm={k: 1000.0 * v for k, v in residuals.items()},
+        filter_name=filter_name,
+        rows=rows,
+    )
 
 
 # -- DHP19: exact mocap, the noise model on it, and the mocap as perfect input ------------------------------
@@ -279,7 +286,7 @@ def evaluate_pose_mocap_noise(
     seed: int = 0,
     filter_name: str = DEFAULT_FILTER,
     params: Mapping[str, Any] | None = None,
-) -> dict[str, Any]:
+) -> PoseNoiseResult:
     """DHP19 with the Kinect noise model: the robot's and the noisy skeleton's segments against the clean
     mocap's (one frame definition for both: no rotation fitted)."""
     from telearm.formats import read_dhp19
@@ -291,8 +298,8 @@ def evaluate_pose_mocap_noise(
     raw = arm_pose(noisy.positions, noisy.confidence, noisy.joint_set).directions
     r, model = _robot_and_model(robot)
     rows = _rows(noisy, truth, raw, r, model, retargets, _smoothing(filter_name, params, "none", None), "noisy")
-    return {"kind": "mocap-noise", "file": str(path), "noise": str(noise), "seed": seed, "robot": r.name,
-            "frames": len(clean), "filter": filter_name, "rows": rows}  # fmt: skip
+    return PoseNoiseResult(file=str(path), noise=str(noise), seed=seed, robot=r.name, frames=len(clean),
+                           filter_name=filter_name, rows=rows)  # fmt: skip
 
 
 def evaluate_perfect_input(
@@ -301,7 +308,7 @@ def evaluate_perfect_input(
     retarget: str = "kinematic",
     filter_name: str = "none",
     params: Mapping[str, Any] | None = None,
-) -> dict[str, Any]:
+) -> PerfectInputResult:
     """A mocap skeleton fed to the pipeline as it is: the robot's segments against that skeleton's own, on
     frames where the retargeter reached the pose (per arm), and the flips."""
     truth = arm_pose(seq.positions, seq.confidence, seq.joint_set).directions
@@ -313,19 +320,18 @@ def evaluate_perfect_input(
         reach = np.repeat(_per_arm_reachable(d), 2, axis=1)
     all_frames = score(d.directions, truth)
     reachable = score(d.directions, truth, reach)
-    return {
-        "kind": "perfect",
-        "source": seq.source,
-        "robot": r.name,
-        "retarget": retarget,
-        "filter": filter_name,
-        "frames": len(seq),
-        "reachable_share": float(reach.mean()),
-        "all": all_frames,
-        "reachable": reachable,
-        "flips": int(flips(d.directions, truth).sum()),
-        "unreachable_arm_frames": int(events.sum()) if len(events) else 0,
-    }
+    return PerfectInputResult(
+        source=seq.source,
+        robot=r.name,
+        retarget=retarget,
+        filter_name=filter_name,
+        frames=len(seq),
+        reachable_share=float(reach.mean()),
+        all_frames=all_frames,
+        reachable=reachable,
+        flips=int(flips(d.directions, truth).sum()),
+        unreachable_arm_frames=int(events.sum()) if len(events) else 0,
+    )
 
 
 def _per_arm_reachable(d: Driven) -> NDArray[np.bool_]:
@@ -351,18 +357,16 @@ def row_label(name: str) -> str:
     )
 
 
-def pose_rows(result: Mapping[str, Any], order: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
-    """Table rows of an ``evaluate_pose_*`` result: per source, pooled then each segment."""
-    rows_in = result["rows"]
-    names = list(order) if order else list(rows_in)
-    names += [n for n in rows_in if n not in names]
+def pose_rows(rows: Mapping[str, PoseRow], order: Sequence[str] | None = None) -> dict[str, dict[str, Any]]:
+    """Table rows of an ``evaluate_pose_*`` result's ``rows``: per source, pooled then each segment."""
+    names = list(order) if order else list(rows)
+    names += [n for n in rows if n not in names]
     out: dict[str, dict[str, Any]] = {}
     for name in names:
-        row = rows_in[name]
-        extra = {k: row[k] for k in ("flips", "unreachable_arm_frames", "rejected_joints") if k in row}
-        out[f"{row_label(name)}: pooled"] = row["pooled"] | extra
-        for seg, m in row["segments"].items():
-            out[f"    {name} {seg}"] = m
+        row = rows[name]
+        out[f"{row_label(name)}: pooled"] = row.score.pooled.to_json() | row.extra()
+        for seg, m in row.score.segments.items():
+            out[f"    {name} {seg}"] = m.to_json()
     return out
 
 

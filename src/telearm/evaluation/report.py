@@ -112,7 +112,7 @@ def write_report(
         if name in CAPTIONS:
             parts.append(f"<p><i>{html.escape(CAPTIONS[name])}</i></p>")
         parts.append(f"<img src='{png}'>")
-        parts.append(_table({"raw": res["raw"]["overall"], filter_name: res["filtered"]["overall"]}))
+        parts.append(_table({"raw": res.raw.overall, filter_name: res.filtered.overall}))
     parts.append("<h2>KERAAL: Kinect v2 and BlazePose against Vicon</h2>")
     say(f"[{len(SCENARIO_NAMES) + 1}/{len(SCENARIO_NAMES) + 4}] KERAAL")
     parts.append(_keraal(out, filter_name, params))
@@ -145,22 +145,22 @@ def _keraal(out: Path, filter_name: str, params: Mapping[str, Any] | None) -> st
         if sensor is None:
             continue
         res = evaluate_pair(sensor, vic[0], filter_name, params)
-        al = res["alignment"]
+        al = res.truth.alignment
         parts.append(
             f"<h3>{label} vs Vicon ({html.escape(sensor.name)})</h3><p>alignment: residual lag "
-            f"{al['lag_frames']:.2f} frames, hand-height correlation peak {al['peak']:.3f}</p>"
+            f"{al.lag_frames:.2f} frames, hand-height correlation peak {al.peak:.3f}</p>"
         )
-        rows = {f"raw {c}": m for c, m in res["raw"]["channels"].items()}
-        rows |= {f"{filter_name} {c}": m for c, m in res["filtered"]["channels"].items()}
+        rows = {f"raw {c}": m for c, m in res.raw.channels.items()}
+        rows |= {f"{filter_name} {c}": m for c, m in res.filtered.channels.items()}
         parts.append(_table(rows))
         if label == "Kinect v2":
-            s = res["series"]
-            k = s["channels"].index("right.alpha")
+            s = res.series
+            k = s.channels.index("right.alpha")
             _plot(
                 out / "keraal.png",
-                s["truth"][:, k],
-                s["raw"][:, k],
-                s["filtered"][:, k],
+                s.truth[:, k],
+                s.raw[:, k],
+                s.filtered[:, k],
                 "KERAAL right.alpha: Vicon (Absolute), Kinect v2 VA (Raw), filtered",
                 filter_name,
             )
@@ -178,8 +178,8 @@ def _dhp19(shared: Path | None, filter_name: str, params: Mapping[str, Any] | No
     rows: dict[str, dict[str, float]] = {}
     for name in DHP19_SPLITS["test"]:
         res = evaluate_mocap_noise(folder / name, filter_name, params, noise)
-        rows[f"{name} raw"] = mean_metrics(res["raw"]["channels"].values())
-        rows[f"{name} {filter_name}"] = mean_metrics(res["filtered"]["channels"].values())
+        rows[f"{name} raw"] = mean_metrics(res.raw.channels.values())
+        rows[f"{name} {filter_name}"] = mean_metrics(res.filtered.channels.values())
     return (
         "<p>Test files; metrics averaged over the channels, each scored where its clean angle is defined "
         "(groundtruth.defined_angles). Under heavy noise the lag column means little: a lag is measurable only "
@@ -206,22 +206,22 @@ def _pose(shared: Path | None, noise: str) -> str:
         parts.append(
             f"<h3>KERAAL CTK: Kinect v2 against Vicon</h3><p>One constant rotation between the two torso "
             f"definitions (Kinect spine and hips, Vicon pelvis target), fitted by least squares on the raw Kinect "
-            f"segments: {res['torso_rotation_deg']:.1f} degrees.</p>"
+            f"segments: {res.torso_rotation_deg:.1f} degrees.</p>"
         )
-        parts.append(_table(pf.pose_rows(res, ["kinematic", "kinect", "paper"]), keys))
+        parts.append(_table(pf.pose_rows(res.rows, ["kinematic", "kinect", "paper"]), keys))
     folder = shared / "mocap" / "dhp19" if shared else None
     if folder is not None and folder.is_dir():
         from telearm.evaluation.groundtruth import DHP19_SPLITS, dhp19_skeleton
         from telearm.formats import read_dhp19
 
         for name in DHP19_SPLITS["test"]:
-            res = pf.evaluate_pose_mocap_noise(folder / name, robot, noise=noise)
+            noisy = pf.evaluate_pose_mocap_noise(folder / name, robot, noise=noise)
             parts.append(f"<h3>DHP19 {html.escape(name)} with the {html.escape(noise)} noise model</h3>")
-            parts.append(_table(pf.pose_rows(res, ["kinematic", "noisy", "paper"]), keys))
-        rows = {}
+            parts.append(_table(pf.pose_rows(noisy.rows, ["kinematic", "noisy", "paper"]), keys))
+        rows: dict[str, dict[str, Any]] = {}
         for name in DHP19_SPLITS["test"]:
             r = pf.evaluate_perfect_input(dhp19_skeleton(read_dhp19(folder / name)), robot)
-            rows[f"{name}, reachable frames"] = r["reachable"]["pooled"] | {"flips": r["flips"]}
+            rows[f"{name}, reachable frames"] = r.reachable.pooled.to_json() | {"flips": r.flips}
         parts.append("<h3>The mocap as perfect input (kinematic, no filter)</h3>")
         parts.append(_table(rows, (*pf.POSE_KEYS, "flips")))
     return "\n".join(parts)
@@ -242,7 +242,7 @@ def _kinect_v1(shared: Path | None, filter_name: str, params: Mapping[str, Any] 
         except (ValueError, OSError) as e:
             rows[f.name] = {"error": str(e)[:60]}
             continue
-        rows[f.name] = mean_metrics(res["channels"].values())
+        rows[f.name] = mean_metrics(res.channels.values())
     return (
         "<p>Reference: zero-phase 2nd-order Butterworth (scipy.signal.filtfilt), 2 Hz cutoff; jitter is the "
         "RMS second difference of (signal - reference); averaged over the 8 channels.</p>"

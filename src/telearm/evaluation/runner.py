@@ -19,6 +19,7 @@ import numpy as np
 from telearm.angles import AngleSequence
 from telearm.evaluation.metrics import metrics
 from telearm.evaluation.noise import KinectNoise, preset
+from telearm.evaluation.results import Metrics, ScenarioResult, ScenarioScores
 from telearm.evaluation.scenarios import FPS, Scenario, make_scenario
 from telearm.evaluation.smoothing import smoothed
 from telearm.vectorize import make_vectorizer
@@ -59,18 +60,18 @@ def run_scenario(
 
 def score(
     estimate: AngleSequence, truth: AngleSequence, channels: Iterable[str] | None = None, fps: float = FPS
-) -> dict[str, dict[str, float]]:
+) -> dict[str, Metrics]:
     """Metrics per channel of ``estimate`` against ``truth`` (channels matched by name)."""
     names = tuple(channels) if channels is not None else tuple(c for c in truth.channels if c in estimate.channels)
     return {c: metrics(estimate.channel(c), truth.channel(c), fps=fps) for c in names}
 
 
-def mean_metrics(rows: Iterable[Mapping[str, float]]) -> dict[str, float]:
+def mean_metrics(rows: Iterable[Mapping[str, float]]) -> Metrics:
     """Key-wise mean, ignoring NaN (counts n_valid / n_nan are summed)."""
     rows = list(rows)
     if not rows:
         return {}
-    out: dict[str, float] = {}
+    out: Metrics = {}
     for k in rows[0]:
         vals = np.array([r[k] for r in rows], dtype=float)
         if k.startswith("n_"):
@@ -90,15 +91,12 @@ def evaluate(
     timing_jitter: float = 0.0,
     joint_filter: str = "none",
     joint_params: Mapping[str, Any] | None = None,
-) -> dict[str, Any]:
+) -> ScenarioResult:
     """Metrics of ``filter_name`` (after ``joint_filter`` on the joints, if any) and of the raw VA on
-    ``scenario``, per channel and overall.
-
-    Returns ``{"raw": {"overall": {...}, "channels": {...}}, "filtered": {...}, "seeds": [...], ...}``;
-    ``overall`` averages the scenario's primary channels over all seeds.
-    """
+    ``scenario``, per channel and overall; ``overall`` averages the scenario's primary channels over all
+    seeds."""
     seed_list = tuple(seeds) if seeds is not None else SPLITS[split]
-    per: dict[str, dict[str, list[dict[str, float]]]] = {"raw": {}, "filtered": {}}
+    per: dict[str, dict[str, list[Metrics]]] = {"raw": {}, "filtered": {}}
     primary: tuple[str, ...] = ()
     for s in seed_list:
         run = run_scenario(scenario, filter_name, params, noise, s, timing_jitter,
@@ -107,18 +105,20 @@ def evaluate(
         for kind, est in (("raw", run.raw), ("filtered", run.filtered)):
             for ch, m in score(est, run.scenario.truth).items():
                 per[kind].setdefault(ch, []).append(m)
-    out: dict[str, Any] = {
-        "scenario": scenario,
-        "filter": filter_name,
-        "params": dict(params or {}),
-        "joint_filter": joint_filter,
-        "joint_params": dict(joint_params or {}),
-        "noise": noise if isinstance(noise, str) else noise.as_dict(),
-        "seeds": list(seed_list),
-        "primary": list(primary),
-    }
-    for kind in ("raw", "filtered"):
+
+    def scores(kind: str) -> ScenarioScores:
         channels = {ch: mean_metrics(rows) for ch, rows in per[kind].items()}
-        overall = mean_metrics(m for ch in primary for m in per[kind][ch])
-        out[kind] = {"overall": overall, "channels": channels}
-    return out
+        return ScenarioScores(mean_metrics(m for ch in primary for m in per[kind][ch]), channels)
+
+    return ScenarioResult(
+        scenario=scenario,
+        filter_name=filter_name,
+        params=dict(params or {}),
+        joint_filter=joint_filter,
+        joint_params=dict(joint_params or {}),
+        noise=noise if isinstance(noise, str) else noise.as_dict(),
+        seeds=seed_list,
+        primary=primary,
+        raw=scores("raw"),
+        filtered=scores("filtered"),
+    )
