@@ -15,7 +15,8 @@ Sections, each from the evaluation functions the CLI's commands call:
 * ``headline``: the paper's numbers beside ours (``runner.evaluate`` on Fig. 6, ``calibrate.calibrate_lkf``'s
   grid on the train seeds, ``calibrate.readings_table``); the grid makes it the slowest section.
 * ``scenarios``: every synthetic scenario, raw VA and the paper LKF, test seeds (``runner.evaluate``).
-* ``keraal``: Kinect v2 and BlazePose against the KERAAL Vicon (``groundtruth.evaluate_pair``), data/keraal.
+* ``keraal``: Kinect v2 and BlazePose against the KERAAL Vicon (``groundtruth.evaluate_pair``), data/keraal;
+  ``keraal-channels`` the same per channel, ``keraal-truth`` how well the Vicon's joint centres are fixed.
 * ``dhp19``: DHP19's test files with the ``paper`` noise (``groundtruth.evaluate_mocap_noise``).
 * ``kinect-v1``: real Kinect v1 recordings without truth (``groundtruth.evaluate_file``).
 
@@ -26,6 +27,7 @@ are skipped, and the file keeps what it had, said on stderr.
 from __future__ import annotations
 
 import argparse
+import functools
 import subprocess
 import sys
 from collections.abc import Callable, Sequence
@@ -35,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from doc_sections import read_section, replace_section, scripts_in
+from telearm.angles import PAPER_CHANNELS
 from telearm.evaluation.calibrate import (
     PAPER_LKF_ACCURACY,
     PAPER_LKF_LAG_FRAMES,
@@ -43,7 +46,7 @@ from telearm.evaluation.calibrate import (
     readings_table,
 )
 from telearm.evaluation.groundtruth import DHP19_SPLITS, evaluate_file, evaluate_mocap_noise, evaluate_pair
-from telearm.evaluation.results import Metrics
+from telearm.evaluation.results import Metrics, PairResult
 from telearm.evaluation.runner import evaluate, mean_metrics
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -189,10 +192,15 @@ KERAAL_COLUMNS = (
 )  # fmt: skip
 
 
+@functools.cache
+def _pair(sensor: Path) -> PairResult:
+    return evaluate_pair(sensor, KERAAL_VICON, FILTER)
+
+
 def keraal(_shared: Path) -> str:
     rows = []
     for label, sensor in KERAAL_SENSORS:
-        res = evaluate_pair(sensor, KERAAL_VICON, FILTER)
+        res = _pair(sensor)
         al = res.truth.alignment
         for series, scores, align in (
             ("raw", res.raw, f"{al.lag_frames:.2f} frames, {al.peak:.3f}"),
@@ -205,6 +213,29 @@ def keraal(_shared: Path) -> str:
         "RMSE deg", "lag xcorr frames", "jitter residual deg", "overshoot mean deg",
     ]  # fmt: skip
     return generated(table(head, rows))
+
+
+def keraal_channels(_shared: Path) -> str:
+    pairs = [(label, _pair(sensor)) for label, sensor in KERAAL_SENSORS]
+    head = ["channel", f"frames scored ({pairs[0][0]})"]
+    for label, _ in pairs:
+        head += [f"{label} raw MAE", f"{label} LKF MAE", f"{label} raw lag", f"{label} LKF lag"]
+    rows = []
+    for c in PAPER_CHANNELS:
+        row = [c, f"{100 * pairs[0][1].truth.defined_fraction[c]:.0f} %"]
+        for _, res in pairs:
+            raw, lkf = res.raw.channels[c], res.filtered.channels[c]
+            row += [f"{raw['mae_deg']:.1f}", f"{lkf['mae_deg']:.1f}", f"{raw['lag_xcorr_frames']:.1f}",
+                    f"{lkf['lag_xcorr_frames']:.1f}"]  # fmt: skip
+        rows.append(row)
+    return generated(table(head, rows))
+
+
+def keraal_truth(_shared: Path) -> str:
+    residual = _pair(KERAAL_SENSORS[0][1]).truth.joint_centre_residual_mm
+    joints = ("Shoulder", "Elbow", "Wrist")
+    rows = [[j, *(f"{residual[j + side]:.1f}" for side in ("Right", "Left"))] for j in joints]
+    return generated(table(["joint centre", "right, mm RMS", "left, mm RMS"], rows))
 
 
 def dhp19(shared: Path) -> str:
@@ -245,6 +276,8 @@ SECTIONS: dict[str, Section] = {
     "headline": Section("## The headline comparison", headline),
     "scenarios": Section("## Synthetic scenarios, every metric", scenarios),
     "keraal": Section("## KERAAL: Kinect v2 and BlazePose against Vicon", keraal),
+    "keraal-truth": Section("### KERAAL: the Vicon's joint centres", keraal_truth),
+    "keraal-channels": Section("### KERAAL per channel", keraal_channels),
     "dhp19": Section("## DHP19 with the paper noise", dhp19),
     "kinect-v1": Section("## Real Kinect v1 recordings, no truth", kinect_v1),
 }
