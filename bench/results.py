@@ -14,6 +14,7 @@ Sections, each from the evaluation functions the CLI's commands call:
 
 * ``headline``: the paper's numbers beside ours (``runner.evaluate`` on Fig. 6, ``calibrate.calibrate_lkf``'s
   grid on the train seeds, ``calibrate.readings_table``); the grid makes it the slowest section.
+* ``noise``: the ``kinect-v1`` and ``paper`` noise presets' terms, and what they do to the Fig. 6 skeleton.
 * ``scenarios``: every synthetic scenario, raw VA and the paper LKF, test seeds (``runner.evaluate``).
 * ``keraal``: Kinect v2 and BlazePose against the KERAAL Vicon (``groundtruth.evaluate_pair``), data/keraal;
   ``keraal-channels`` the same per channel, ``keraal-truth`` how well the Vicon's joint centres are fixed.
@@ -46,8 +47,10 @@ from telearm.evaluation.calibrate import (
     readings_table,
 )
 from telearm.evaluation.groundtruth import DHP19_SPLITS, evaluate_file, evaluate_mocap_noise, evaluate_pair
+from telearm.evaluation.noise import preset
 from telearm.evaluation.results import Metrics, PairResult
-from telearm.evaluation.runner import evaluate, mean_metrics
+from telearm.evaluation.runner import SPLITS, evaluate, mean_metrics
+from telearm.evaluation.scenarios import make_scenario
 
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = "bench/results.py"
@@ -156,6 +159,51 @@ def headline(_shared: Path) -> str:
          f"{pct(ideal)} (`paper_l1`)", "`telearm eval readings`"],
     ]  # fmt: skip
     return generated(table(["", "paper", "ours (Fig. 6 Alpha, test seeds)", "command"], rows))
+
+
+#: The noise presets of the noise table, and the depth (m) their terms are given at.
+NOISE_PRESETS = ("kinect-v1", "paper")
+NOISE_DEPTH_M = 2.0
+
+
+def _displacement_cm(name: str) -> tuple[float, float, float, float, float]:
+    """What preset ``name`` does to the Fig. 6 skeleton over the test seeds (the noise stream of
+    ``runner.run_scenario``), centimetres: the smallest and largest per-joint, per-axis standard deviation of
+    the displacement, its median 3-D length, the smallest and largest per-joint RMS 3-D length."""
+    d = []
+    for seed in SPLITS["test"]:
+        sc = make_scenario("fig6", seed=seed)
+        noisy = preset(name).apply(sc.skeleton, np.random.default_rng([seed, 7]))
+        d.append(100.0 * (noisy.positions - sc.skeleton.positions))
+    disp = np.concatenate(d)
+    joints = [j for j in range(disp.shape[1]) if np.isfinite(disp[:, j]).all(axis=-1).any()]
+    disp = disp[:, joints]
+    sd = np.nanstd(disp, axis=0)
+    length = np.linalg.norm(disp, axis=-1)
+    rms = np.sqrt(np.nanmean(length**2, axis=0))
+    return float(sd.min()), float(sd.max()), float(np.nanmedian(length)), float(rms.min()), float(rms.max())
+
+
+def noise(_shared: Path) -> str:
+    rows = []
+    for name in NOISE_PRESETS:
+        model = preset(name)
+        sig = model.sigmas_cm(NOISE_DEPTH_M)
+        sd_lo, sd_hi, median, rms_lo, rms_hi = _displacement_cm(name)
+        rows.append([
+            name, f"{model.level:g}", f"{sig['joint_sigma_cm']:.2f} ({model.jitter_corr:g})",
+            f"{sig['depth_sigma_cm']:.2f}", f"{sig['lateral_sigma_cm']:.2f}", f"{sig['inferred_sigma_cm']:.2f}",
+            f"{100 * model.outlier_prob:g} %, +-{sig['outlier_range_cm']:g} cm", f"{model.latency_frames}",
+            f"{1000 * model.timestamp_jitter:g}", f"{sd_lo:.1f}-{sd_hi:.1f}", f"{median:.1f}",
+            f"{rms_lo:.1f}-{rms_hi:.1f}",
+        ])  # fmt: skip
+    head = [
+        "preset", "level", "joint jitter sigma cm (AR(1) rho)", f"depth sigma cm at {NOISE_DEPTH_M:g} m",
+        f"lateral sigma cm at {NOISE_DEPTH_M:g} m", "inferred-burst sigma cm", "outliers (share, uniform within)",
+        "latency frames", "timestamp jitter ms", "displacement sigma per axis cm", "median 3-D displacement cm",
+        "RMS 3-D displacement cm",
+    ]  # fmt: skip
+    return generated(table(head, rows))
 
 
 def _scenario_row(label: str, series: str, m: Metrics) -> list[str]:
@@ -274,6 +322,7 @@ def kinect_v1(shared: Path) -> str:
 
 SECTIONS: dict[str, Section] = {
     "headline": Section("## The headline comparison", headline),
+    "noise": Section("## The `paper` noise preset", noise),
     "scenarios": Section("## Synthetic scenarios, every metric", scenarios),
     "keraal": Section("## KERAAL: Kinect v2 and BlazePose against Vicon", keraal),
     "keraal-truth": Section("### KERAAL: the Vicon's joint centres", keraal_truth),

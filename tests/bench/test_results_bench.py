@@ -21,7 +21,7 @@ sys.modules["bench_results"] = bench
 _spec.loader.exec_module(bench)
 
 
-@pytest.mark.parametrize("name", ["scenarios", "keraal", "keraal-truth", "keraal-channels"])
+@pytest.mark.parametrize("name", ["noise", "scenarios", "keraal", "keraal-truth", "keraal-channels"])
 def test_the_tables_from_the_project_data_are_what_the_code_gives(name: str) -> None:
     assert read_section(DOC.read_text(), bench.SCRIPT, name) == bench.SECTIONS[name].make(bench.SHARED)
 
