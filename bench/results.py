@@ -371,7 +371,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         for script in scripts_in(doc):
             if script != SCRIPT:
                 print(f"  {script} ...", file=sys.stderr, flush=True)
-                subprocess.run([sys.executable, str(ROOT / script), "--results", str(path)], check=True, cwd=ROOT)
+                command = [sys.executable, str(ROOT / script), "--results", str(path.resolve())]
+                subprocess.run(command, check=True, cwd=ROOT)
     return 0
 
 
