@@ -9,7 +9,7 @@ MUTATION_STAMP := $(VENV)/.mutation-installed-stamp
 .PHONY: demo test lint pytest firmware-test system-deps bench mutation clean
 
 # The demo needs only the core; the tests also need the linters, the peer filters, MediaPipe, OpenNI's bindings,
-# the URDF loader and the network stations' Zenoh and cryptography.
+# the URDF loader, the network stations' Zenoh and cryptography, and the camera channel's aiortc.
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	touch $@
 
 $(TEST_STAMP): $(STAMP)
-	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,urdf,net]'
+	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,urdf,net,video]'
 	touch $@
 
 demo: $(STAMP)

@@ -89,6 +89,7 @@ def _trace_file(path: str | None) -> contextlib.AbstractContextManager[IO[str] |
 
 def cmd_robot(args: argparse.Namespace) -> int:
     from telearm.cli.options import robot_path
+    from telearm.cli.video import robot_video
     from telearm.errors import ParameterError
     from telearm.links.serial_link import SerialLink
     from telearm.net.robot_station import RobotStation, StationTiming, rest_line
@@ -114,11 +115,18 @@ def cmd_robot(args: argparse.Namespace) -> int:
             )  # fmt: skip
             with link:
                 station = RobotStation(robot, link, session, args.name, timing, log, trace)
-                log(
-                    f"robot {args.name}: {robot.name} on {args.port}, boot {station.boot[:8]}, listening "
-                    f"{', '.join(cfg.listen) or '-'}, connecting {', '.join(cfg.connect) or '-'}"
-                )
-                station.run(stop, args.max_s)
+                with robot_video(args, session, station.boot, log) as video:
+                    log(
+                        f"robot {args.name}: {robot.name} on {args.port}, boot {station.boot[:8]}, listening "
+                        f"{', '.join(cfg.listen) or '-'}, connecting {', '.join(cfg.connect) or '-'}"
+                    )
+                    station.run(stop, args.max_s)
+                    if video is not None:
+                        print(
+                            f"robot {args.name}: video answered {video.answered} offers, refused "
+                            f"{dict(video.refused)}, camera frames {video.camera.count}",
+                            flush=True,
+                        )
                 time.sleep(0.05)  # let the rest line's reply come back before the summary
                 c = station.safety.counters
                 print(
@@ -182,6 +190,7 @@ def _tracker(args: argparse.Namespace) -> Any:
 
 
 def cmd_operator(args: argparse.Namespace) -> int:
+    from telearm.cli.video import operator_video
     from telearm.errors import LinkError
     from telearm.net.operator_station import OperatorStation
     from telearm.net.operator_status import OperatorStatus
@@ -200,7 +209,7 @@ def cmd_operator(args: argparse.Namespace) -> int:
                 f"no robot {args.name!r} heard within {args.wait_robot} s (check --connect, the keys, the robot)"
             )
         status = OperatorStatus(station.figures, args.quiet)
-        with _trace_file(args.trace) as trace, _stop_on_signals() as stop:
+        with _trace_file(args.trace) as trace, _stop_on_signals() as stop, operator_video(args, session, log):
 
             def on_frame(frame: Any, summary: Any) -> None:
                 if trace is not None and frame is not None:
@@ -246,6 +255,7 @@ def _net_options(p: argparse.ArgumentParser) -> None:
 
 def register(sub: Any) -> None:
     """Add ``keys``, ``robot`` and ``operator`` to the ``telearm`` command's subparsers."""
+    from telearm.cli import video
     from telearm.cli.options import DEFAULT_ROBOT, add_filter_options, add_link_options, positive_baud
 
     p = sub.add_parser("keys", help="make a CA and the two stations' certificates for the network stations")
@@ -266,6 +276,7 @@ def register(sub: Any) -> None:
     p.add_argument("--baud", type=positive_baud, default=None, help="baud rate (default: the robot file's)")
     p.add_argument("--hold-after", type=float, default=0.1, help="seconds without a frame before holding")
     add_link_options(p)
+    video.add_robot_options(p)
     p.set_defaults(watchdog_ms=300)
     p.add_argument("--max-s", type=float, default=None, help="stop after this many seconds")
     p.set_defaults(func=cmd_robot)
@@ -280,4 +291,5 @@ def register(sub: Any) -> None:
     p.add_argument("--loop", type=int, default=1, help="play the recording this many times")
     p.add_argument("--wait-robot", type=float, default=10.0, help="seconds to wait for the robot to be heard")
     add_filter_options(p)
+    video.add_operator_options(p)
     p.set_defaults(func=cmd_operator)
