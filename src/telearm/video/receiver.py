@@ -14,9 +14,9 @@ import asyncio
 import contextlib
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Coroutine, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -57,6 +57,7 @@ class ReceivedFrame:
 
 
 FrameSink = Callable[[ReceivedFrame], None]
+T = TypeVar("T")
 
 
 def luma(image: Any) -> np.ndarray:
@@ -100,6 +101,15 @@ class VideoReceiver:
         self._loop = self._runner.loop
         self._task: asyncio.Task[None] | None = None
         self._closing = False
+        self._at_close: list[Callable[[], Coroutine[Any, Any, None]]] = []
+
+    def call(self, coro: Coroutine[Any, Any, T], timeout: float = 10.0) -> T:
+        """Run ``coro`` on the receiver's loop (where its connections live) and wait for its result."""
+        return self._runner.call(coro, timeout)
+
+    def at_close(self, closer: Callable[[], Coroutine[Any, Any, None]]) -> None:
+        """Await ``closer()`` on the receiver's loop when it closes (e.g. to close connections made on it)."""
+        self._at_close.append(closer)
 
     def start(self) -> VideoReceiver:
         """Start asking the robot for its camera (in the background)."""
@@ -205,3 +215,5 @@ class VideoReceiver:
         if self._task is not None:
             self._task.cancel()
             await asyncio.gather(self._task, return_exceptions=True)
+        for closer in self._at_close:
+            await closer()

@@ -1,0 +1,109 @@
+"""The operator's web page gets the robot's camera: robot camera server -> Zenoh -> operator receiver ->
+PageCamera -> a page's own WebRTC connection (aiortc plays the browser here), all on loopback.
+
+Also the MJPEG page the operator serves without a 3D view, over real HTTP.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import urllib.error
+import urllib.request
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+pytest.importorskip("aiortc", reason="the camera channel needs the [video] extra (aiortc)")
+
+import aiortc
+import av
+
+from telearm.net.rig import free_udp_port, wait_until
+from telearm.net.transport import NetConfig, open_session
+from telearm.video import ice, stamp
+from telearm.video.camera import open_camera, parse_camera
+from telearm.video.loop_thread import LoopThread
+from telearm.video.page_camera import PageCamera
+from telearm.video.receiver import ReceivedFrame, VideoReceiver, luma
+from telearm.video.server import VideoServer
+from telearm.video.sinks import LatestFrame, MjpegServer
+
+
+@pytest.fixture
+def chain(keys: Path) -> Iterator[tuple[VideoServer, VideoReceiver, list[ReceivedFrame], LatestFrame]]:
+    ice.use_addresses(("127.0.0.1",))
+    port = free_udp_port()
+    robot = open_session(NetConfig("robot", keys, (f"127.0.0.1:{port}",)))
+    operator = open_session(NetConfig("operator", keys, (), (f"127.0.0.1:{port}",)))
+    camera = parse_camera("pattern:320x240@30")
+    server = VideoServer(robot, "robot", "b" * 32, lambda: open_camera(camera), log=print)
+    got: list[ReceivedFrame] = []
+    latest = LatestFrame()
+    receiver = VideoReceiver(operator, "robot", [got.append, latest], log=print)
+    try:
+        yield server, receiver, got, latest
+    finally:
+        receiver.close()
+        server.close()
+        operator.close()
+        robot.close()
+        ice.use_addresses(None)
+
+
+async def _page(camera: PageCamera, frames: list[Any], n: int) -> None:
+    pc = aiortc.RTCPeerConnection(ice.configuration())
+    track: asyncio.Future[Any] = asyncio.get_running_loop().create_future()
+    pc.on("track", lambda t: track.done() or track.set_result(t))
+    pc.addTransceiver("video", direction="recvonly")
+    await pc.setLocalDescription(await pc.createOffer())
+    offer = {"sdp": pc.localDescription.sdp, "type": "offer"}
+    answer = await asyncio.to_thread(camera.answer, offer)  # the page server's HTTP thread
+    await pc.setRemoteDescription(aiortc.RTCSessionDescription(**answer))
+    t = await asyncio.wait_for(track, 20)
+    while len(frames) < n:
+        frames.append(await asyncio.wait_for(t.recv(), 20))
+    await pc.close()
+
+
+def test_a_page_gets_the_robots_camera_over_its_own_webrtc_connection(chain) -> None:
+    server, receiver, _got, _latest = chain
+    camera = PageCamera(receiver)
+    receiver.start()
+    with pytest.raises(ValueError, match="expected"):
+        camera.answer({"sdp": "v=0", "type": "answer"})
+    page_loop = LoopThread("page")
+    frames: list[Any] = []
+    try:
+        page_loop.call(_page(camera, frames, 30), timeout=60)
+    finally:
+        page_loop.stop()
+    counters = [s.counter for s in (stamp.read(luma(f)) for f in frames) if s is not None]
+    assert len(counters) >= 25 and counters == sorted(set(counters))  # the robot's stamps, in order
+    assert server.answered == 1 and receiver.frames >= 30
+
+
+def test_the_operator_serves_the_camera_as_mjpeg_to_a_browser(chain) -> None:
+    _server, receiver, got, latest = chain
+    receiver.start()
+    http = MjpegServer(latest)
+    try:
+        assert wait_until(lambda: len(got) >= 5, 30)
+        with urllib.request.urlopen(http.url + "video.mjpeg", timeout=10) as r:
+            assert r.headers["Content-Type"].startswith("multipart/x-mixed-replace; boundary=")
+            head = b""
+            while not head.endswith(b"\r\n\r\n"):
+                head += r.read(1)
+            size = int(head.decode().split("Content-Length: ")[1].split("\r\n")[0])
+            body = r.read(size)
+        with av.open(io.BytesIO(body), format="image2pipe") as c:
+            picture = next(c.decode(video=0))
+        assert stamp.read(luma(picture)) is not None  # the robot's stamp survived VP8 and JPEG
+        with urllib.request.urlopen(http.url + "stats.json", timeout=10) as r:
+            assert b'"frames"' in r.read()
+        with pytest.raises(urllib.error.HTTPError, match="404"):
+            urllib.request.urlopen(http.url + "nothing", timeout=10)
+    finally:
+        http.close()
