@@ -199,7 +199,8 @@ def main() -> None:
     if args.json:
         Path(args.json).write_text(json.dumps(s, indent=2))
     if args.results:
-        write_results(Path(args.results), text, "python bench/video.py --results docs/network.md", machine)
+        command = f"python bench/video.py --rounds {args.rounds} --camera {args.camera} --results {args.results}"
+        write_results(Path(args.results), text, command, machine)
 
 
 if __name__ == "__main__":

@@ -29,7 +29,7 @@ from telearm.video.loop_thread import LoopThread
 from telearm.video.page_camera import PageCamera
 from telearm.video.receiver import ReceivedFrame, VideoReceiver, luma
 from telearm.video.server import VideoServer
-from telearm.video.sinks import LatestFrame, MjpegServer
+from telearm.video.sinks import CameraPage, LatestFrame
 
 
 @pytest.fixture
@@ -88,7 +88,7 @@ def test_a_page_gets_the_robots_camera_over_its_own_webrtc_connection(chain) -> 
 def test_the_operator_serves_the_camera_as_mjpeg_to_a_browser(chain) -> None:
     _server, receiver, got, latest = chain
     receiver.start()
-    http = MjpegServer(latest)
+    http = CameraPage(latest)
     try:
         assert wait_until(lambda: len(got) >= 5, 30)
         with urllib.request.urlopen(http.url + "video.mjpeg", timeout=10) as r:
@@ -107,3 +107,44 @@ def test_the_operator_serves_the_camera_as_mjpeg_to_a_browser(chain) -> None:
             urllib.request.urlopen(http.url + "nothing", timeout=10)
     finally:
         http.close()
+
+
+CHROMIUM = Path("/usr/bin/chromium")
+
+
+def test_a_real_browser_plays_the_robots_camera_over_webrtc(chain, tmp_path: Path) -> None:
+    """Headless Chromium opens the operator's camera page, which negotiates WebRTC with PageCamera; the
+    robot's stamps are read back from screenshots of the page's <video>, in order."""
+    sync_api = pytest.importorskip("playwright.sync_api", reason="needs Playwright (the viewer's test extra)")
+    if not CHROMIUM.is_file():
+        pytest.skip("needs Debian's chromium at /usr/bin/chromium")
+    _server, receiver, _got, latest = chain
+    page_server = CameraPage(latest, camera=PageCamera(receiver))
+    receiver.start()
+    counters: list[int] = []
+    try:
+        with sync_api.sync_playwright() as p:
+            # Chromium's default: its host candidates as mDNS names, which PageCamera drops (no multicast);
+            # ICE learns the browser's loopback address from its checks
+            browser = p.chromium.launch(executable_path=str(CHROMIUM))
+            page = browser.new_page(viewport={"width": 800, "height": 600}, device_scale_factor=1)
+            page.goto(page_server.url)
+            page.wait_for_function(
+                "() => { const v = document.getElementById('robot-camera');"
+                " return v && v.readyState >= 2 && v.videoWidth === 320; }",
+                timeout=60_000,
+            )
+            assert page.evaluate("() => window.telearmCamera.state") == "connected"
+            for i in range(3):
+                shot = tmp_path / f"camera-{i}.png"
+                page.locator("#robot-camera").screenshot(path=str(shot))
+                with av.open(str(shot)) as c:
+                    picture = next(c.decode(video=0))
+                s = stamp.read(luma(picture.reformat(width=320, height=240)))
+                if s is not None:
+                    counters.append(s.counter)
+                page.wait_for_timeout(300)
+            browser.close()
+    finally:
+        page_server.close()
+    assert len(counters) >= 2 and counters == sorted(set(counters)), counters

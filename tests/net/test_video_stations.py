@@ -81,7 +81,7 @@ def test_a_browser_gets_the_camera_as_jpeg_frames_while_it_runs(rig: StationRig,
 
         assert wait_until(url, 30), op_out.read_text()
         page = urllib.request.urlopen(found[0], timeout=10).read().decode()
-        assert '<img id="camera" src="/video.mjpeg"' in page
+        assert '<video id="robot-camera"' in page
         jpeg = b""
         for _ in range(20):  # the first frame comes once ICE and DTLS are through
             with urllib.request.urlopen(found[0] + "frame.jpg", timeout=10) as r:

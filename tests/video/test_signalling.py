@@ -68,3 +68,18 @@ def test_an_answer_needs_a_robot_id_and_a_description_or_an_error() -> None:
         with pytest.raises(MessageError) as e:
             decode_answer(json.dumps(good | change).encode())
         assert e.value.reason == reason
+
+
+def test_a_pages_mdns_candidates_are_dropped_and_the_rest_kept() -> None:
+    from telearm.video.page_camera import without_mdns_candidates
+
+    sdp = "\r\n".join([
+        "v=0", "m=video 9 UDP/TLS/RTP/SAVPF 96",
+        "a=candidate:1 1 udp 2113937151 0b6c3d2e-1111-4a2b-9c3d-123456789abc.local 50000 typ host",
+        "a=candidate:2 1 udp 2113937151 127.0.0.1 50001 typ host", "a=end-of-candidates", "",
+    ])  # fmt: skip
+    kept = without_mdns_candidates(sdp).split("\r\n")
+    assert [ln for ln in kept if ln.startswith("a=candidate")] == [
+        "a=candidate:2 1 udp 2113937151 127.0.0.1 50001 typ host"
+    ]
+    assert kept[:2] == ["v=0", "m=video 9 UDP/TLS/RTP/SAVPF 96"] and kept[-2:] == ["a=end-of-candidates", ""]

@@ -92,28 +92,34 @@ def operator_video(args: argparse.Namespace, session: Any, log: Callable[[str], 
         yield None
         return
     from telearm.video import ice
+    from telearm.video.page_camera import PageCamera
     from telearm.video.receiver import VideoReceiver
-    from telearm.video.sinks import LatestFrame, MjpegServer, TraceSink
+    from telearm.video.sinks import CameraPage, LatestFrame, TraceSink
 
     ice.use_addresses(_addresses(args))
     with contextlib.ExitStack() as stack:
         sinks: list[Any] = []
         if args.video_trace:
             sinks.append(TraceSink(stack.enter_context(open(args.video_trace, "w", buffering=1))))
+        latest = LatestFrame()
         if args.video_http:
-            latest = LatestFrame()
             sinks.append(latest)
+        receiver = VideoReceiver(session, args.name, sinks, log)
+        stack.callback(
+            lambda: print(
+                f"operator: video {receiver.frames} frames received, {receiver.stamped} with a readable stamp, "
+                f"{receiver.offers} offers",
+                flush=True,
+            )
+        )  # after the receiver has closed: these are all the frames
+        stack.callback(receiver.close)
+        if args.video_http:
+            host, port = _host_port(args.video_http)
             try:
-                http = MjpegServer(latest, *_host_port(args.video_http))
+                page = CameraPage(latest, host, port, PageCamera(receiver))
             except OSError as e:
                 raise ParameterError(f"--video-http {args.video_http}: cannot listen: {e}") from None
-            stack.callback(http.close)
-            print(f"operator: the robot's camera at {http.url}", flush=True)
-        receiver = VideoReceiver(session, args.name, sinks, log).start()
-        stack.callback(receiver.close)
+            stack.callback(page.close)
+            print(f"operator: the robot's camera at {page.url}", flush=True)
+        receiver.start()
         yield receiver
-        print(
-            f"operator: video {receiver.frames} frames received, {receiver.stamped} with a readable stamp, "
-            f"{receiver.offers} offers",
-            flush=True,
-        )

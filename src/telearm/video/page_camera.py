@@ -3,7 +3,8 @@
 The operator station already decodes the robot's track (:class:`~telearm.video.receiver.VideoReceiver`);
 a page in a browser gets those frames over a second, local WebRTC connection: the page POSTs its offer,
 :meth:`PageCamera.answer` returns the answer, and the newest decoded frame is what is sent (one frame
-kept, never a queue), re-encoded by aiortc on the receiver's loop. It never holds up the frames to the
+kept, never a queue), re-encoded by aiortc on the receiver's loop. A browser's mDNS candidate names are
+dropped (see :func:`without_mdns_candidates`). It never holds up the frames to the
 receiver's other sinks, and a closed page only closes its own connection.
 """
 
@@ -44,8 +45,17 @@ def _frame_track_type() -> type:
     return NewestFrameTrack
 
 
+def without_mdns_candidates(sdp: str) -> str:
+    """``sdp`` without candidates named ``*.local``: resolving one would be a multicast query on the LAN.
+    The browser's connectivity checks still reach the answer's own candidates, and ICE learns the
+    browser's address from them (a peer-reflexive candidate)."""
+    lines = sdp.split("\r\n")
+    kept = [ln for ln in lines if not (ln.startswith("a=candidate:") and ".local " in ln)]
+    return "\r\n".join(kept)
+
+
 class PageCamera:
-    """Answers a page's offer with ``receiver``'s frames (make it before ``receiver.start()``)."""
+    """Answers a page's offer with ``receiver``'s frames (before or after ``receiver.start()``)."""
 
     def __init__(self, receiver: VideoReceiver) -> None:
         self._aiortc = require()
@@ -78,6 +88,7 @@ class PageCamera:
 
     async def _answer(self, sdp: str) -> dict[str, str]:
         aiortc = self._aiortc
+        sdp = without_mdns_candidates(sdp)
         while len(self._pages) >= MAX_PAGES:
             await self._pages.pop(0).close()
         pc = aiortc.RTCPeerConnection(ice.configuration())

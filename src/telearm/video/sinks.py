@@ -1,10 +1,11 @@
 """Where the operator's decoded camera frames go: a JSON-lines trace, and a local page for a browser.
 
-:class:`LatestFrame` keeps only the newest frame (a sink never queues), and :class:`MjpegServer` serves it
-on loopback as ``multipart/x-mixed-replace`` JPEGs, which every browser plays in a plain ``<img>``: at
-``/`` a minimal page, ``/video.mjpeg`` the stream, ``/frame.jpg`` the newest frame, ``/stats.json`` the
-figures. A web page of its own (the 3D view) embeds the stream with ``<img src=".../video.mjpeg">``. Frames
-are encoded to JPEG (PyAV's MJPEG encoder) in the HTTP server's threads, only while someone watches.
+:class:`LatestFrame` keeps only the newest frame (a sink never queues). :class:`CameraPage` serves a
+minimal page at ``/`` that plays the camera over WebRTC (``POST /camera/offer``, answered by a
+:class:`~telearm.video.page_camera.PageCamera`) or, without one, as ``multipart/x-mixed-replace`` JPEGs
+(``/video.mjpeg``, which every browser plays in a plain ``<img>``); ``/frame.jpg`` is the newest frame and
+``/stats.json`` the figures. JPEGs are encoded (PyAV's MJPEG encoder) in the HTTP server's threads, only
+while someone watches.
 """
 
 from __future__ import annotations
@@ -16,15 +17,51 @@ from http import HTTPStatus
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import IO, Any
 
+from telearm.strict_json import loads_object
 from telearm.video.extra import require
+from telearm.video.page_camera import PageCamera
 from telearm.video.receiver import ReceivedFrame
+from telearm.video.signalling import MAX_SIGNAL
 
 BOUNDARY = "telearm-frame"
 PAGE = """<!doctype html>
 <html><head><meta charset="utf-8"><title>telearm: the robot's camera</title>
-<style>body{margin:0;background:#111;color:#ddd;font:14px sans-serif}img{display:block;max-width:100%}</style>
-</head><body><img id="camera" src="/video.mjpeg" alt="the robot's camera"><p id="stats"></p>
+<style>body{margin:0;background:#111;color:#ddd;font:14px sans-serif}
+video,img{display:block;max-width:100%}</style>
+</head><body><section id="robot-camera-panel">
+<video id="robot-camera" autoplay muted playsinline></video><img id="robot-camera-mjpeg" alt="">
+</section><p id="stats"></p>
 <script>
+// WebRTC from the operator station when it offers it (POST /camera/offer), MJPEG in an <img> otherwise.
+window.telearmCamera = {state: "new", pc: null};
+async function webrtc() {
+  const pc = new RTCPeerConnection();
+  window.telearmCamera.pc = pc;
+  pc.addTransceiver("video", {direction: "recvonly"});
+  pc.ontrack = (e) => {
+    document.getElementById("robot-camera").srcObject = e.streams[0] || new MediaStream([e.track]);
+  };
+  pc.onconnectionstatechange = () => { window.telearmCamera.state = pc.connectionState; };
+  await pc.setLocalDescription(await pc.createOffer());
+  await new Promise((ok) => {
+    if (pc.iceGatheringState === "complete") ok();
+    pc.onicegatheringstatechange = () => pc.iceGatheringState === "complete" && ok();
+    setTimeout(ok, 2000);
+  });
+  const r = await fetch("/camera/offer", {method: "POST", headers: {"Content-Type": "application/json"},
+    body: JSON.stringify({sdp: pc.localDescription.sdp, type: pc.localDescription.type})});
+  if (!r.ok) throw new Error(await r.text());
+  await pc.setRemoteDescription(await r.json());
+}
+(async () => {
+  const c = await (await fetch("/camera")).json();
+  if (c.webrtc) {
+    try { await webrtc(); return; } catch (e) { window.telearmCamera.state = "failed: " + e; }
+  }
+  document.getElementById("robot-camera").remove();
+  document.getElementById("robot-camera-mjpeg").src = "/video.mjpeg";
+  window.telearmCamera.state = "mjpeg";
+})();
 setInterval(async () => {
   const s = await (await fetch("/stats.json")).json();
   document.getElementById("stats").textContent =
@@ -88,11 +125,15 @@ def jpeg(image: Any, quality: int = 5) -> bytes:
     return b"".join(bytes(p) for p in packets)
 
 
-class MjpegServer:
-    """Serves ``latest`` on ``host``:``port`` (0: any free port) until :meth:`close`."""
+class CameraPage:
+    """Serves ``latest`` on ``host``:``port`` (0: any free port) until :meth:`close`; with ``camera`` (a
+    :class:`~telearm.video.page_camera.PageCamera`) the page plays WebRTC, MJPEG otherwise."""
 
-    def __init__(self, latest: LatestFrame, host: str = "127.0.0.1", port: int = 0) -> None:
+    def __init__(
+        self, latest: LatestFrame, host: str = "127.0.0.1", port: int = 0, camera: PageCamera | None = None
+    ) -> None:
         self.latest = latest
+        self.camera = camera
         self._closing = threading.Event()
         self.httpd = ThreadingHTTPServer((host, port), self._handler())
         self.httpd.daemon_threads = True
@@ -134,10 +175,28 @@ class MjpegServer:
                     lat = None if f is None else f.latency_ms
                     body = {"frames": 0 if f is None else f.index + 1, "latency_ms": lat}
                     self._send(json.dumps(body).encode(), "application/json")
+                elif path == "/camera":
+                    body = {"available": True, "webrtc": server.camera is not None}
+                    self._send(json.dumps(body).encode(), "application/json")
                 elif path == "/video.mjpeg":
                     self._stream()
                 else:
                     self._send(b"not found\n", "text/plain", HTTPStatus.NOT_FOUND)
+
+            def do_POST(self) -> None:
+                if self.path.partition("?")[0] != "/camera/offer" or server.camera is None:
+                    self._send(b"not found\n", "text/plain", HTTPStatus.NOT_FOUND)
+                    return
+                try:
+                    size = int(self.headers.get("Content-Length", "0"))
+                    if not 0 < size <= MAX_SIGNAL:
+                        raise ValueError(f"an offer of {size} bytes (at most {MAX_SIGNAL})")
+                    offer = loads_object(self.rfile.read(size), MAX_SIGNAL)
+                    answer = server.camera.answer(offer)
+                except (ValueError, TimeoutError) as e:  # StrictJsonError is a ValueError
+                    self._send(f"{e}\n".encode(), "text/plain", HTTPStatus.BAD_REQUEST)
+                    return
+                self._send(json.dumps(answer).encode(), "application/json")
 
             def _stream(self) -> None:
                 self.send_response(HTTPStatus.OK)
