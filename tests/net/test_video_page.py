@@ -11,6 +11,7 @@ import io
 import urllib.error
 import urllib.request
 from collections.abc import Iterator
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,11 +30,21 @@ from telearm.video.loop_thread import LoopThread
 from telearm.video.page_camera import PageCamera
 from telearm.video.receiver import ReceivedFrame, VideoReceiver, luma
 from telearm.video.server import VideoServer
+from telearm.video.signalling import Offer, answer_key, decode_answer, encode_offer, offer_key, signal_publisher
 from telearm.video.sinks import CameraPage, LatestFrame
 
 
+@dataclass
+class Chain:
+    server: VideoServer
+    receiver: VideoReceiver
+    got: list[ReceivedFrame]
+    latest: LatestFrame
+    operator: Any  # the operator's Zenoh session
+
+
 @pytest.fixture
-def chain(keys: Path) -> Iterator[tuple[VideoServer, VideoReceiver, list[ReceivedFrame], LatestFrame]]:
+def chain(keys: Path) -> Iterator[Chain]:
     ice.use_addresses(("127.0.0.1",))
     port = free_udp_port()
     robot = open_session(NetConfig("robot", keys, (f"127.0.0.1:{port}",)))
@@ -44,7 +55,7 @@ def chain(keys: Path) -> Iterator[tuple[VideoServer, VideoReceiver, list[Receive
     latest = LatestFrame()
     receiver = VideoReceiver(operator, "robot", [got.append, latest], log=print)
     try:
-        yield server, receiver, got, latest
+        yield Chain(server, receiver, got, latest, operator)
     finally:
         receiver.close()
         server.close()
@@ -68,8 +79,8 @@ async def _page(camera: PageCamera, frames: list[Any], n: int) -> None:
     await pc.close()
 
 
-def test_a_page_gets_the_robots_camera_over_its_own_webrtc_connection(chain) -> None:
-    server, receiver, _got, _latest = chain
+def test_a_page_gets_the_robots_camera_over_its_own_webrtc_connection(chain: Chain) -> None:
+    server, receiver = chain.server, chain.receiver
     camera = PageCamera(receiver)
     receiver.start()
     with pytest.raises(ValueError, match="expected"):
@@ -85,8 +96,8 @@ def test_a_page_gets_the_robots_camera_over_its_own_webrtc_connection(chain) -> 
     assert server.answered == 1 and receiver.frames >= 30
 
 
-def test_the_operator_serves_the_camera_as_mjpeg_to_a_browser(chain) -> None:
-    _server, receiver, got, latest = chain
+def test_the_operator_serves_the_camera_as_mjpeg_to_a_browser(chain: Chain) -> None:
+    receiver, got, latest = chain.receiver, chain.got, chain.latest
     receiver.start()
     http = CameraPage(latest)
     try:
@@ -112,13 +123,13 @@ def test_the_operator_serves_the_camera_as_mjpeg_to_a_browser(chain) -> None:
 CHROMIUM = Path("/usr/bin/chromium")
 
 
-def test_a_real_browser_plays_the_robots_camera_over_webrtc(chain, tmp_path: Path) -> None:
+def test_a_real_browser_plays_the_robots_camera_over_webrtc(chain: Chain, tmp_path: Path) -> None:
     """Headless Chromium opens the operator's camera page, which negotiates WebRTC with PageCamera; the
     robot's stamps are read back from screenshots of the page's <video>, in order."""
     sync_api = pytest.importorskip("playwright.sync_api", reason="needs Playwright (the viewer's test extra)")
     if not CHROMIUM.is_file():
         pytest.skip("needs Debian's chromium at /usr/bin/chromium")
-    _server, receiver, _got, latest = chain
+    receiver, latest = chain.receiver, chain.latest
     page_server = CameraPage(latest, camera=PageCamera(receiver))
     receiver.start()
     counters: list[int] = []
@@ -148,3 +159,52 @@ def test_a_real_browser_plays_the_robots_camera_over_webrtc(chain, tmp_path: Pat
     finally:
         page_server.close()
     assert len(counters) >= 2 and counters == sorted(set(counters)), counters
+
+
+def test_hostile_offers_are_refused_and_the_camera_keeps_serving(chain: Chain) -> None:
+    server, receiver, got = chain.server, chain.receiver, chain.got
+    operator = signal_publisher(chain.operator, offer_key("robot"))  # authenticated, but hostile
+    answers: list[bytes] = []
+    sub = chain.operator.declare_subscriber(answer_key("robot"), lambda s: answers.append(s.payload.to_bytes()))
+    try:
+        operator.put(b"not json")
+        operator.put(b'{"v": 1, "kind": "video-offer", "session": "' + b"c" * 32 + b'", "offer": 1, "sdp": 5}')
+        operator.put(encode_offer(Offer("d" * 32, 1, "v=0\r\nthis is no session description\r\n")))
+        assert wait_until(lambda: server.refused["bad_offer"] == 1, 20), server.refused
+        assert server.refused["bad_json"] == 1 and server.refused["bad_value"] == 1
+        refused = [decode_answer(a) for a in answers]
+        assert [(a.session, a.error.startswith("offer refused")) for a in refused] == [("d" * 32, True)]
+        receiver.start()
+        assert wait_until(lambda: len(got) >= 10, 30)  # a real operator still gets the camera
+    finally:
+        sub.undeclare()
+        operator.undeclare()
+
+
+def test_the_operator_asks_again_when_the_robots_camera_restarts(keys: Path) -> None:
+    ice.use_addresses(("127.0.0.1",))
+    port = free_udp_port()
+    robot = open_session(NetConfig("robot", keys, (f"127.0.0.1:{port}",)))
+    operator = open_session(NetConfig("operator", keys, (), (f"127.0.0.1:{port}",)))
+    camera = parse_camera("pattern:320x240@30")
+    got: list[ReceivedFrame] = []
+    receiver = VideoReceiver(operator, "robot", [got.append], log=print, answer_timeout_s=2.0, stall_s=1.0)
+    first = VideoServer(robot, "robot", "b" * 32, lambda: open_camera(camera), log=print)
+    second = None
+    try:
+        receiver.start()
+        assert wait_until(lambda: len(got) >= 10, 30)
+        first.close()
+        before = len(got)
+        second = VideoServer(robot, "robot", "e" * 32, lambda: open_camera(camera), log=print)
+        assert wait_until(lambda: second.answered == 1 and len(got) >= before + 10, 30), receiver.offers
+        restarted = [f.stamp.counter for f in got[before:] if f.stamp is not None]
+        assert restarted[0] < 30 and restarted == sorted(restarted)  # the new camera counts from 0 again
+        assert receiver.offers >= 2
+    finally:
+        receiver.close()
+        if second is not None:
+            second.close()
+        operator.close()
+        robot.close()
+        ice.use_addresses(None)

@@ -61,3 +61,21 @@ def test_a_missing_video_extra_gives_a_one_line_hint(monkeypatch) -> None:
     with pytest.raises(ExtraMissingError, match=r"pip install 'telearm\[video\]'") as e:
         open_camera(parse_camera("pattern"))
     assert "\n" not in str(e.value)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["--camera", "pattern:3x3"], "argument --camera: camera 'pattern:3x3': even width"),
+        (["--camera", "video:/no/such.mp4"], "no such video file"),
+        (["--camera", "pattern", "--camera-size", "100x100"], "100x100: at least 224x160"),
+        (["--camera", "pattern", "--camera-size", "big"], "expected WxH"),
+    ],
+)
+def test_bad_camera_options_stop_the_robot_before_it_opens_anything(argv, message, capsys) -> None:
+    from telearm.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["robot", "--port", "/dev/null-not-opened", *argv])
+    assert e.value.code == 2
+    assert message in capsys.readouterr().err

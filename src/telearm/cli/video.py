@@ -13,9 +13,14 @@ from telearm.errors import ParameterError
 
 
 def _size(text: str) -> tuple[int, int]:
+    from telearm.video.stamp import size
+
     m = re.fullmatch(r"(\d+)x(\d+)", text)
     if not m:
         raise argparse.ArgumentTypeError(f"expected WxH, e.g. 640x480, got {text!r}")
+    h, w = size()
+    if int(m[1]) < w or int(m[2]) < h:
+        raise argparse.ArgumentTypeError(f"{text}: at least {w}x{h} (the frame stamp must fit)")
     return int(m[1]), int(m[2])
 
 
@@ -35,10 +40,23 @@ def _address_option(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
+def _camera(text: str) -> Any:
+    from telearm.errors import TelearmError
+    from telearm.video.camera import parse_camera
+
+    try:
+        return parse_camera(text)
+    except TelearmError as e:  # at parse time: before a session or a serial port is opened
+        raise argparse.ArgumentTypeError(str(e)) from None
+
+
 def add_robot_options(p: argparse.ArgumentParser) -> None:
     from telearm.video.camera import CAMERA_SPECS
 
-    p.add_argument("--camera", default=None, help=f"send this camera to the operator over WebRTC: {CAMERA_SPECS}")
+    p.add_argument(
+        "--camera", type=_camera, default=None, metavar="SPEC",
+        help=f"send this camera to the operator over WebRTC: {CAMERA_SPECS}",
+    )  # fmt: skip
     p.add_argument(
         "--camera-size", type=_size, default=(640, 480), metavar="WxH",
         help="scale the camera down to fit this (default: 640x480)",
@@ -65,13 +83,13 @@ def robot_video(args: argparse.Namespace, session: Any, boot: str, log: Callable
         yield None
         return
     from telearm.video import ice
-    from telearm.video.camera import open_camera, parse_camera
+    from telearm.video.camera import open_camera
     from telearm.video.server import VideoServer
 
-    spec = parse_camera(args.camera)
+    spec = args.camera
     ice.use_addresses(_addresses(args))
     server = VideoServer(session, args.name, boot, lambda: open_camera(spec, args.camera_size), log)
-    log(f"robot {args.name}: camera {args.camera} for the operator (WebRTC)")
+    log(f"robot {args.name}: camera {spec.kind}:{spec.target or f'{spec.width}x{spec.height}'} for the operator")
     try:
         yield server
     finally:

@@ -140,6 +140,7 @@ class VideoReceiver:
     # -- the receiver's loop ---------------------------------------------------------------------------
 
     async def _run(self) -> None:
+        said = ""
         while not self._closing:
             try:
                 await self._connect_once()
@@ -148,7 +149,9 @@ class VideoReceiver:
             except Exception as e:  # no robot yet, a refused offer, a stall: offer again
                 self.connected.clear()
                 if not self._closing:
-                    self.log(f"operator: video: {e}; asking again")
+                    if str(e) != said:  # once per kind of trouble, not once per retry
+                        self.log(f"operator: video: {e}; asking again")
+                        said = str(e)
                     await asyncio.sleep(1.0)
 
     async def _connect_once(self) -> None:
