@@ -1,7 +1,8 @@
 """The robot's camera back to the operator: WebRTC (aiortc), signalled over the stations' Zenoh channel.
 
-``camera`` makes the robot's stamped track, ``signalling`` the offer/answer messages and their keys,
-``ice`` keeps the candidates on the addresses a station may use, ``server`` answers operators at the robot,
-``receiver`` offers and decodes at the operator and hands frames to sinks (``sinks``: a trace, an MJPEG
-page). ``stamp`` draws and reads the frame counter and capture time in the picture.
+At the robot, ``camera`` makes the stamped track and ``server`` answers operators' offers with it; at the
+operator, ``receiver`` offers, decodes and hands frames to sinks (``sinks``: a trace, a local page) and
+``page_camera`` passes them on to a web page's own WebRTC connection. ``signalling`` holds the offer and
+answer messages and their keys, ``ice`` the addresses a station may offer, ``loop_thread`` the asyncio
+loop each side runs aiortc on, ``stamp`` the frame counter and capture time drawn into the picture.
 """
