@@ -195,6 +195,7 @@ def test_the_operator_asks_again_when_the_robots_camera_restarts(keys: Path) -> 
         receiver.start()
         assert wait_until(lambda: len(got) >= 10, 30)
         first.close()
+        assert wait_until(lambda: not receiver.connected.is_set(), 30)  # it saw the old camera go
         before = len(got)
         second = VideoServer(robot, "robot", "e" * 32, lambda: open_camera(camera), log=print)
         assert wait_until(lambda: second.answered == 1 and len(got) >= before + 10, 30), receiver.offers
