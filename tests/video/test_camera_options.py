@@ -79,3 +79,16 @@ def test_bad_camera_options_stop_the_robot_before_it_opens_anything(argv, messag
         main(["robot", "--port", "/dev/null-not-opened", *argv])
     assert e.value.code == 2
     assert message in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("value", "message"),
+    [("0.0.0.0:8088", "listens on loopback only"), ("192.0.2.7:80", "loopback only"), ("8088", "HOST:PORT")],
+)
+def test_the_camera_page_listens_on_loopback_only(value, message, capsys) -> None:
+    from telearm.cli import main
+
+    with pytest.raises(SystemExit) as e:
+        main(["operator", "--input", "x.txt", "--video-http", value])
+    assert e.value.code == 2
+    assert message in capsys.readouterr().err

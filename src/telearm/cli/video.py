@@ -67,8 +67,8 @@ def add_robot_options(p: argparse.ArgumentParser) -> None:
 def add_operator_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--video", action="store_true", help="receive the robot's camera (WebRTC)")
     p.add_argument(
-        "--video-http", default=None, metavar="HOST:PORT",
-        help="serve the robot's camera to a browser here (implies --video; port 0: any free one)",
+        "--video-http", type=_page_address, default=None, metavar="HOST:PORT",
+        help="serve the robot's camera to a browser here, on loopback (implies --video; port 0: any free one)",
     )  # fmt: skip
     p.add_argument(
         "--video-trace", default=None, help="write a JSON line per received video frame (implies --video)"
@@ -96,11 +96,19 @@ def robot_video(args: argparse.Namespace, session: Any, boot: str, log: Callable
         server.close()
 
 
-def _host_port(text: str) -> tuple[str, int]:
+def _page_address(text: str) -> tuple[str, int]:
+    """``HOST:PORT`` of the camera page, loopback only: the page has no authentication of its own."""
+    from telearm.video.ice import is_loopback
+
     host, colon, port = text.rpartition(":")
+    host = host.strip("[]")
     if not colon or not host or not port.isdigit() or not 0 <= int(port) < 65536:
-        raise ParameterError(f"--video-http {text!r}: expected HOST:PORT, e.g. 127.0.0.1:8088")
-    return host.strip("[]"), int(port)
+        raise argparse.ArgumentTypeError(f"expected HOST:PORT, e.g. 127.0.0.1:8088, got {text!r}")
+    if not is_loopback(host):
+        raise argparse.ArgumentTypeError(
+            f"{text}: the camera page has no login, so it listens on loopback only (127.0.0.1, ::1)"
+        )
+    return host, int(port)
 
 
 @contextlib.contextmanager
@@ -132,11 +140,11 @@ def operator_video(args: argparse.Namespace, session: Any, log: Callable[[str], 
         )  # after the receiver has closed: these are all the frames
         stack.callback(receiver.close)
         if args.video_http:
-            host, port = _host_port(args.video_http)
+            host, port = args.video_http
             try:
                 page = CameraPage(latest, host, port, PageCamera(receiver))
             except OSError as e:
-                raise ParameterError(f"--video-http {args.video_http}: cannot listen: {e}") from None
+                raise ParameterError(f"--video-http {host}:{port}: cannot listen: {e}") from None
             stack.callback(page.close)
             print(f"operator: the robot's camera at {page.url}", flush=True)
         receiver.start()
