@@ -209,3 +209,23 @@ def test_the_operator_asks_again_when_the_robots_camera_restarts(keys: Path) -> 
         operator.close()
         robot.close()
         ice.use_addresses(None)
+
+
+def test_the_camera_page_refuses_bad_offers_with_400(chain: Chain) -> None:
+    page = CameraPage(chain.latest, camera=PageCamera(chain.receiver))
+    try:
+        with urllib.request.urlopen(page.url + "camera", timeout=10) as r:
+            assert r.read() == b'{"available": true, "webrtc": true}'
+        for body, message in [
+            (b"{nope", b"bad_json"),
+            (b'{"sdp": "v=0", "type": "answer"}', b"expected"),
+            (b'{"sdp": "v=0", "type": "offer"}', b"the page's offer"),
+            (b" " * 70_000, b"at most"),
+        ]:
+            req = urllib.request.Request(page.url + "camera/offer", data=body, method="POST")
+            with pytest.raises(urllib.error.HTTPError) as e:
+                urllib.request.urlopen(req, timeout=20)
+            assert e.value.code == 400 and message in e.value.read()
+        assert page.camera is not None and page.camera.pages == 0  # no connection was left behind
+    finally:
+        page.close()
