@@ -83,3 +83,65 @@ def test_picture_shipped_in_matplotlib() -> None:
     assert sk.joint("ShoulderLeft")[0] < sk.joint("ShoulderRight")[0]
     for side in ("Left", "Right"):
         assert 0.2 <= np.linalg.norm(sk.joint(f"Elbow{side}") - sk.joint(f"Shoulder{side}")) <= 0.4
+
+
+def _video(shared_data: Path) -> Path:
+    video = shared_data / "video" / "dumbells.mp4"
+    if not video.is_file():
+        pytest.skip(f"{video} is absent")
+    return video
+
+
+def test_the_full_model_is_the_one_in_the_wheel() -> None:
+    from telearm.sources.mediapipe_pose import bundled_model_path, pose_model_available
+
+    assert bundled_model_path("full").is_file()
+    assert pose_model_available("full") == (True, "") and pose_model_available(None) == (True, "")
+
+
+def test_a_missing_lite_model_is_refused_with_its_path_and_never_downloaded(
+    shared_data: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    from mediapipe.python.solutions import download_utils
+
+    from telearm.errors import SourceNotFoundError
+    from telearm.sources import mediapipe_pose
+
+    absent = tmp_path / "pose_landmark_lite.tflite"
+    monkeypatch.setattr(mediapipe_pose, "bundled_model_path", lambda n: tmp_path / f"pose_landmark_{n}.tflite")
+
+    def no_download(path: str) -> None:
+        raise AssertionError(f"MediaPipe was asked to download {path}")
+
+    monkeypatch.setattr(download_utils, "download_oss_model", no_download)
+    ok, why = mediapipe_pose.pose_model_available("lite")
+    assert not ok and str(absent) in why and "never" in why
+    with pytest.raises(SourceNotFoundError, match=r"pose_landmark_lite\.tflite"):
+        MediaPipeSource(_video(shared_data), model="lite")
+    with pytest.raises(SourceNotFoundError, match="not found"):
+        MediaPipeSource(_video(shared_data), model=tmp_path / "nothing.task")
+
+
+def test_smoothing_off_gives_other_landmarks_on_the_same_frames_and_times_each_step(shared_data: Path) -> None:
+    video = _video(shared_data)
+    smooth = MediaPipeSource(video, max_frames=12)
+    raw = MediaPipeSource(video, max_frames=12, smooth=False)
+    a, b = SkeletonSequence.from_frames(list(smooth)), SkeletonSequence.from_frames(list(raw))
+    np.testing.assert_array_equal(a.timestamps, b.timestamps)
+    wrist = np.linalg.norm(a.joint("WristLeft") - b.joint("WristLeft"), axis=-1)
+    assert wrist[0] < 1e-6  # the first frame has nothing to smooth with
+    assert np.max(wrist[1:]) > 1e-4  # afterwards the smoothing moves the landmarks
+    for src in (smooth, raw):
+        assert len(src.decode_s) == len(src.estimate_s) == 12
+        assert all(d > 0 for d in src.decode_s) and all(e > 0 for e in src.estimate_s)
+
+
+def test_the_cli_refuses_a_pose_model_it_cannot_run(
+    shared_data: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from telearm.cli import main
+
+    code = main(["record", "--source", f"video:{_video(shared_data)}", "--out", str(tmp_path / "s.mcap"),
+                 "--pose-model", str(tmp_path / "missing.task"), "--quiet"])  # fmt: skip
+    assert code == 2
+    assert "missing.task not found" in capsys.readouterr().err

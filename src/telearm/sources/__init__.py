@@ -43,7 +43,8 @@ def open_source(spec: str, **options: Any) -> Source:
     """The live source named by ``spec``; iterate it for skeletons.
 
     ``udp://127.0.0.1:9000`` (options: ``timeout``, ``stop_after``), ``webcam:0`` and ``video:clip.mp4``
-    (options: ``model`` a ``.task`` file, ``every``, ``max_frames``), ``openni:`` or ``openni:session.oni``
+    (options: ``model`` ``full``, ``lite`` or a ``.task`` file, ``smooth``, ``every``, ``max_frames``),
+    ``openni:`` or ``openni:session.oni``
     (OpenNI2/NiTE2; option ``max_frames``), ``file:session.mcap`` or any recording
     (options: ``speed``, 1 = real time, and ``format``). The returned object has ``stop()`` where the
     source can be stopped from another thread (UDP, MediaPipe).
@@ -61,7 +62,7 @@ def open_source(spec: str, **options: Any) -> Source:
         if kind == "webcam" and not rest.isdigit():
             raise ParameterError(f"expected webcam:N with N a camera index, got {spec!r}")
         device: int | str = int(rest) if kind == "webcam" else rest
-        keep = {k: v for k, v in options.items() if k in ("model", "every", "max_frames")}
+        keep = {k: v for k, v in options.items() if k in ("model", "smooth", "every", "max_frames")}
         return MediaPipeSource(device, **keep)
     if kind == "openni":
         from telearm.sources.openni_nite import NiteSource
