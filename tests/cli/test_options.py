@@ -102,3 +102,29 @@ def test_the_retargeter_defaults_by_robot_and_filter(tmp_path: Path) -> None:
     assert build_pipeline(PipelineSpec(robot=str(servos_only))).vectorizer.channels[0] == "right.alpha"
     with pytest.raises(ParameterError, match="paper's angles only"):
         build_pipeline(PipelineSpec(filter="paper-lkf", retarget="kinematic"))
+
+
+@pytest.mark.parametrize(
+    ("argv", "expected"),
+    [
+        ([], {}),
+        (["--pose-model", "lite"], {"model": "lite"}),
+        (["--model", "pose.task", "--pose-smoothing", "off"], {"model": "pose.task", "smooth": False}),
+        (["--pose-smoothing", "on"], {}),
+    ],
+)
+def test_pose_options_reach_the_source_only_when_set(argv: list[str], expected: dict[str, object]) -> None:
+    from telearm.cli.options import add_pose_options, pose_source_options
+
+    p = argparse.ArgumentParser()
+    add_pose_options(p)
+    assert pose_source_options(p.parse_args(argv)) == expected
+
+
+@pytest.mark.parametrize("command", ["run", "record", "operator"])
+def test_every_live_command_takes_the_pose_options(command: str) -> None:
+    from telearm.cli import make_parser
+
+    sub = next(a for a in make_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    options = {s for a in sub.choices[command]._actions for s in a.option_strings}
+    assert {"--pose-model", "--pose-smoothing"} <= options

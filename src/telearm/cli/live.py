@@ -18,8 +18,10 @@ from telearm.cli.options import (
     REPO,
     add_link_options,
     add_pipeline_options,
+    add_pose_options,
     build_pipeline,
     open_live_link,
+    pose_source_options,
     positive_baud,
     resolve_retarget,
     robot_path,
@@ -253,7 +255,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.source:
         from telearm.sources import open_source
 
-        frames: Iterable[Skeleton] = open_source(args.source, speed=args.speed, format=args.format)
+        opts = pose_source_options(args)
+        frames: Iterable[Skeleton] = open_source(args.source, speed=args.speed, format=args.format, **opts)
         summary = live(args, args.port, frames, 0, args.source, args.quiet)
     else:
         seq = load_recording(args.input, args.format)
@@ -310,6 +313,7 @@ def register(sub: Any) -> None:
     src.add_argument("--input", help="recording to replay with its real timing")
     src.add_argument("--source", help="live source: udp://host:port, webcam:N, video:path, file:path")
     p.add_argument("--format", default=None, help="file format (default: guessed from the file)")
+    add_pose_options(p)
     add_pipeline_options(p)
     p.add_argument("--port", required=True, help="serial port, e.g. /dev/ttyUSB0 (any pyserial URL)")
     p.add_argument("--baud", type=positive_baud, default=115200)

@@ -232,6 +232,29 @@ def add_link_options(p: argparse.ArgumentParser) -> None:
     )  # fmt: skip
 
 
+def add_pose_options(p: argparse.ArgumentParser) -> None:
+    """``--pose-model`` and ``--pose-smoothing``, for the MediaPipe sources (``webcam:N``, ``video:path``)."""
+    p.add_argument(
+        "--pose-model", "--model", dest="pose_model", default=None, metavar="full|lite|FILE.task",
+        help="MediaPipe pose model: full (default, in the wheel), lite (faster; only if its .tflite is in the "
+        "mediapipe package: never downloaded) or a PoseLandmarker .task file",
+    )  # fmt: skip
+    p.add_argument(
+        "--pose-smoothing", choices=["on", "off"], default="on",
+        help="MediaPipe's own landmark smoothing (off: less lag before telearm's filter, more jitter)",
+    )  # fmt: skip
+
+
+def pose_source_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The ``open_source`` options of :func:`add_pose_options`' flags (only those the user set)."""
+    opts: dict[str, Any] = {}
+    if getattr(args, "pose_model", None):
+        opts["model"] = args.pose_model
+    if getattr(args, "pose_smoothing", "on") == "off":
+        opts["smooth"] = False
+    return opts
+
+
 def _watchdog_ms(text: str) -> int:
     try:
         ms = int(text)

@@ -21,8 +21,10 @@ from telearm.cli.options import (
     PipelineSpec,
     add_link_options,
     add_pipeline_options,
+    add_pose_options,
     build_pipeline,
     open_live_link,
+    pose_source_options,
     positive_baud,
     spec_from_args,
 )
@@ -177,8 +179,7 @@ def _pipeline(args: argparse.Namespace) -> tuple[PipelineSpec, Pipeline]:
 def cmd_record(args: argparse.Namespace) -> int:
     spec, pipe = _pipeline(args)
     opts: dict[str, Any] = {"speed": args.speed, "format": args.format, "every": args.every}
-    if args.model:
-        opts["model"] = args.model
+    opts |= pose_source_options(args)
     if args.max_frames:
         opts["max_frames"] = args.max_frames
     source = open_source(args.source, **opts)
@@ -242,7 +243,7 @@ def register(sub: Any) -> None:
     p.add_argument("--out", required=True, help="session .mcap to write")
     p.add_argument("--format", default=None, help="file format of a file: source")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed of a file: source")
-    p.add_argument("--model", default=None, help="MediaPipe .task model (default: the model in the wheel)")
+    add_pose_options(p)
     p.add_argument("--every", type=int, default=1, help="MediaPipe: estimate one frame in this many")
     p.add_argument("--max-frames", type=int, default=None, help="stop after this many frames")
     p.add_argument("--duration", type=float, default=None, help="stop after this many seconds")

@@ -156,9 +156,10 @@ def _looped(seq: SkeletonSequence, speed: float, times: int) -> Iterator[Skeleto
 
 def _frames(args: argparse.Namespace) -> Iterable[Skeleton]:
     if args.source:
+        from telearm.cli.options import pose_source_options
         from telearm.sources import open_source
 
-        return open_source(args.source, speed=args.speed, format=args.format)
+        return open_source(args.source, speed=args.speed, format=args.format, **pose_source_options(args))
     from telearm.sources import load_recording
 
     return _looped(load_recording(args.input, args.format), args.speed, args.loop)
@@ -256,7 +257,13 @@ def _net_options(p: argparse.ArgumentParser) -> None:
 def register(sub: Any) -> None:
     """Add ``keys``, ``robot`` and ``operator`` to the ``telearm`` command's subparsers."""
     from telearm.cli import video
-    from telearm.cli.options import DEFAULT_ROBOT, add_filter_options, add_link_options, positive_baud
+    from telearm.cli.options import (
+        DEFAULT_ROBOT,
+        add_filter_options,
+        add_link_options,
+        add_pose_options,
+        positive_baud,
+    )
 
     p = sub.add_parser("keys", help="make a CA and the two stations' certificates for the network stations")
     p.add_argument("--out", default=DEFAULT_KEYS, help="folder to write (default: %(default)s)")
@@ -289,6 +296,7 @@ def register(sub: Any) -> None:
     p.add_argument("--format", default=None, help="file format (default: guessed from the file)")
     p.add_argument("--speed", type=float, default=1.0, help="playback speed (default: real time)")
     p.add_argument("--loop", type=int, default=1, help="play the recording this many times")
+    add_pose_options(p)
     p.add_argument("--wait-robot", type=float, default=10.0, help="seconds to wait for the robot to be heard")
     add_filter_options(p)
     video.add_operator_options(p)
