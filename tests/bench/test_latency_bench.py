@@ -1,0 +1,104 @@
+"""bench/latency.py's measuring helpers on real motion and the real firmware, and the section it writes."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from telearm.cli.options import PipelineSpec, build_pipeline
+from telearm.links import avr
+from telearm.sources import load_recording
+
+_PATH = Path(__file__).resolve().parents[2] / "bench" / "latency.py"
+_spec = importlib.util.spec_from_file_location("bench_latency", _PATH)
+assert _spec is not None and _spec.loader is not None
+bench = importlib.util.module_from_spec(_spec)
+sys.modules["bench_latency"] = bench
+_spec.loader.exec_module(bench)
+
+
+@pytest.fixture(scope="module")
+def keraal() -> tuple[list, np.ndarray]:
+    """The bundled KERAAL recording's skeletons and what the default pipeline sends for them."""
+    frames = list(load_recording(bench.RECORDING))
+    return frames, bench._offline(frames, "none")
+
+
+@pytest.mark.parametrize("delay", [0, 2, 5])
+def test_output_lag_finds_a_known_delay_of_recorded_motion(keraal: tuple[list, np.ndarray], delay: int) -> None:
+    _, sent = keraal
+    late = np.vstack([np.repeat(sent[:1], delay, axis=0), sent[: len(sent) - delay]])
+    got = bench.output_lag(late, sent, 30.0)
+    assert got["servos_measured"] >= 6
+    assert got["lag_frames"] == pytest.approx(delay, abs=0.1)
+    assert got["lag_ms"] == pytest.approx(1000.0 * delay / 30.0, abs=4.0)
+
+
+def test_a_servo_that_does_not_move_has_no_lag(keraal: tuple[list, np.ndarray]) -> None:
+    _, sent = keraal
+    still = sent.copy()
+    still[:, 0] = 90.0
+    per = bench.output_lag(still, still, 30.0)["per_servo"]
+    assert per[0]["range_deg"] == 0.0 and bench.output_lag(still, still, 30.0)["servos_measured"] == 7
+
+
+def test_speed_zero_lines_carry_the_same_angles(keraal: tuple[list, np.ndarray]) -> None:
+    frames, _ = keraal
+    pipe = build_pipeline(PipelineSpec(robot=str(bench.ROBOT)))
+    results = [pipe.process(sk) for sk in frames[:30]]
+    lines = [r.data for r in results]
+    zero = bench.speed_zero(lines, np.array([r.servo for r in results]), pipe)
+    for a, b in zip(lines, zero, strict=True):
+        assert bench._moves(a) == bench._moves(b)
+        assert all(f.endswith(",0") for f in b.decode().strip().strip("<>").split("><"))
+        assert any(not f.endswith(",0") for f in a.decode().strip().strip("<>").split("><"))
+
+
+def test_model_difference_of_a_run_with_itself_is_zero(keraal: tuple[list, np.ndarray]) -> None:
+    frames, _ = keraal
+    d = bench.model_difference(frames[:40], frames[:40])
+    assert d["joint_median_mm"] == 0.0 and d["servo_p95_deg"] == 0.0
+
+
+def test_totals_add_terms_and_sample_per_frame_ones() -> None:
+    got = bench._total([[1.0, 1.0, 1.0], 2.5, [float("nan"), 0.5]], np.random.default_rng(0))
+    assert got == {"median": 4.0, "p99": 4.0}
+
+
+def test_the_section_is_replaced_in_place(tmp_path: Path) -> None:
+    doc = tmp_path / "results.md"
+    doc.write_text("# Results\n\nbefore\n")
+    bench.write_results(doc, "first", "python bench/latency.py --results docs/results.md", "here")
+    bench.write_results(doc, "second", "python bench/latency.py --results docs/results.md", "here")
+    text = doc.read_text()
+    assert text.startswith("# Results\n\nbefore\n") and text.count(bench.BEGIN) == 1 and text.count(bench.END) == 1
+    assert "second" in text and "first" not in text and "do not edit by hand" in text
+
+
+def test_the_firmware_stream_shows_every_line_and_its_pulses(keraal: tuple[list, np.ndarray]) -> None:
+    """Twenty real lines at speed 0 through the firmware in simavr: each is applied, each changed servo pulses
+    at its new width within a frame and a pulse train, and the pulses follow the commands without a ramp."""
+    ok, why = avr.avr_available()
+    if not ok:
+        pytest.skip(why)
+    frames, _ = keraal
+    pipe = build_pipeline(PipelineSpec(robot=str(bench.ROBOT)))
+    results = [pipe.process(sk) for sk in frames[60:80]]
+    lines = bench.speed_zero([r.data for r in results], np.array([r.servo for r in results]), pipe)
+    times = [r.timestamp for r in results]
+    stream = bench.firmware_stream(lines, times, avr.DEFAULT_ELF, 115200)
+    info = stream["lines"]
+    assert [d["bytes"] for d in info] == [len(d) for d in lines if d]
+    assert all(d["apply_cycles"] > 0 and d["parse_cycles"] > d["apply_cycles"] for d in info)
+    assert all(b["first"] < a["first"] for a, b in zip(info[1:], info, strict=False))
+    waits = bench.frame_wait(stream, lines)
+    assert len(waits) >= 20
+    assert all(0.0 <= w <= 20.0 + 8 * 2.5 for w in waits)  # the next frame, then the pulse train before it
+    last = bench._moves([d for d in lines if d][-1])
+    for sid, angle in last.items():
+        width_us = stream["servo_pulses"][sid - 1][-1][1] / (avr.CPU_HZ / 1e6)
+        assert width_us == pytest.approx(bench._us(angle), abs=1.0)
