@@ -13,10 +13,11 @@ Every term is measured in this run, on real motion, through the code the live co
   path how late the replay yields a frame against its timestamp. The camera's exposure, readout and USB
   transfer (and a live Kinect's own skeleton tracking) are the camera itself and are not counted.
 * pose model: ``MediaPipeSource.estimate_s`` (colour conversion and the model); the full model, and the lite
-  one when it can run here (``pose_model_available``). Its accuracy cost is a second run of the video compared
-  with the full model's: per-joint distance of the arm joints and the servo degrees the default pipeline
-  sends. MediaPipe's own landmark smoothing is a delay, not a cost: it is the lag (below) of the servo output
-  with smoothing against a run without it.
+  one when it can run here (``pose_model_available``). The models are then compared on the video, one frame
+  of each in turn so that the machine's load hits them alike (``compare_models``): time per frame as a ratio
+  to the full model's, and the accuracy cost against the full model: per-joint distance of the arm joints
+  and the servo degrees the default pipeline sends. MediaPipe's own landmark smoothing is a delay, not a
+  cost: it is the lag (below) of the servo output with smoothing against a run without it.
 * pipeline: ``run_live``'s per-frame cost (skeleton in -> bytes handed to the link), the live code path.
 * filter lag: the default filter's delay on this motion: per servo, the cross-correlation lag of what the
   default pipeline sends against what the same pipeline with ``--filter none`` sends
@@ -193,6 +194,20 @@ def model_difference(ref: list[Skeleton], other: list[Skeleton]) -> dict[str, An
     }
 
 
+def compare_models(
+    video: Path, variants: dict[str, dict[str, Any]], max_frames: int | None = None
+) -> dict[str, tuple[list[Skeleton], list[float]]]:
+    """Each variant's skeletons and per-frame model time (ms) on ``video``, one frame of each in turn."""
+    from telearm.sources.mediapipe_pose import MediaPipeSource
+
+    sources = {name: MediaPipeSource(video, max_frames=max_frames, **opts) for name, opts in variants.items()}
+    frames: dict[str, list[Skeleton]] = {name: [] for name in sources}
+    for step in zip(*sources.values(), strict=True):
+        for name, sk in zip(sources, step, strict=True):
+            frames[name].append(sk)
+    return {name: (frames[name], [1e3 * x for x in src.estimate_s]) for name, src in sources.items()}
+
+
 def webcam_path(video: Path) -> dict[str, Any]:
     from telearm.sources.mediapipe_pose import MediaPipeSource, bundled_model_path, pose_model_available
 
@@ -202,29 +217,26 @@ def webcam_path(video: Path) -> dict[str, Any]:
     live = run_host(src, build_pipeline(PipelineSpec(robot=str(ROBOT))), capture_clock=src)
     fps = _fps(live.skeletons)
     out |= {"fps": fps, "frames": len(live.skeletons), "decode_ms": [1e3 * s for s in src.decode_s],
-            "pose_ms": {"full": [1e3 * s for s in src.estimate_s]}, "pipeline_ms": live.pipeline_ms,
+            "pose_ms": [1e3 * s for s in src.estimate_s], "pipeline_ms": live.pipeline_ms,
             "host_ms": live.host_ms}  # fmt: skip
     sent = _servo(live.results)
     out["filter_lag"] = output_lag(sent, _offline(live.skeletons, "none"), fps)
 
-    _say("webcam path: full model without MediaPipe's smoothing")
-    raw_src = MediaPipeSource(video, smooth=False)
-    raw = list(raw_src)
-    out["pose_ms"]["full, smoothing off"] = [1e3 * s for s in raw_src.estimate_s]
-    out["smoothing_lag"] = output_lag(sent, _offline(raw, DEFAULT_FILTER), fps)
-    out["models"] = {"full, smoothing off": model_difference(live.skeletons, raw)}
-
     ok, why = pose_model_available("lite")
     site = str(bundled_model_path("lite").parents[3]) + os.sep  # the install's own folder: not for the docs
     out["lite_available"], out["lite_why"] = ok, why.replace(site, "")
+    variants = {"full": {}, "full, smoothing off": {"smooth": False}}
     if ok:
-        _say("webcam path: lite model")
-        lite_src = MediaPipeSource(video, model="lite")
-        lite = list(lite_src)
-        out["pose_ms"]["lite"] = [1e3 * s for s in lite_src.estimate_s]
-        out["models"]["lite"] = model_difference(live.skeletons, lite)
+        variants["lite"] = {"model": "lite"}
     else:
         _say(f"webcam path: lite model not measured: {why}")
+    _say(f"webcam path: {', '.join(variants)}, frame by frame in turn (the machine's load hits all alike)")
+    runs = compare_models(video, variants)
+    ref = runs["full"][0]
+    out["model_ms"] = {name: ms for name, (_, ms) in runs.items()}
+    out["smoothing_lag"] = output_lag(_offline(ref, DEFAULT_FILTER), _offline(runs["full, smoothing off"][0],
+                                      DEFAULT_FILTER), fps)  # fmt: skip
+    out["models"] = {name: model_difference(ref, sks) for name, (sks, _) in runs.items() if name != "full"}
     out["_lines"] = [r.data for r in live.results]
     out["_times"] = [r.timestamp for r in live.results]
     out["_servo"] = sent
@@ -443,7 +455,7 @@ def build_rows(res: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any
     def row(term: str, ws: Any, fs: Any, floor: float, how: str) -> None:
         rows.append({"term": term, "webcam": ws, "file": fs, "floor": floor, "how": how})
 
-    lite = w is not None and "lite" in w["pose_ms"]
+    lite = w is not None and "lite" in w["model_ms"]
     row(
         "capture / decoding",
         w["decode_ms"] if w else None,
@@ -451,9 +463,12 @@ def build_rows(res: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any
         0.0,
         "a camera handing over raw frames: no decode (file: the replay on time)",
     )
-    full = w["pose_ms"]["full"] if w else None
+    full = w["pose_ms"] if w else None
     if lite:
-        pose_floor, pose_how = float(np.median(w["pose_ms"]["lite"])), "lite model, median"
+        pose_floor = float(np.median(full)) * float(
+            np.median(w["model_ms"]["lite"]) / np.median(w["model_ms"]["full"])
+        )
+        pose_how = "lite model: the full model's median times lite/full of the same run"
     else:
         pose_floor = float(np.median(full)) if full else nan
         pose_how = "full model, median: the fastest that runs here (lite: below)"
@@ -564,18 +579,20 @@ def _notes(res: dict[str, Any], totals: dict[str, Any]) -> list[str]:
 
 def _model_table(w: dict[str, Any]) -> list[str]:
     out = [
-        "Pose models on the same video against the full model (smoothing on): per-frame time, the arm joints' "
-        "distance, and the servo degrees the default pipeline sends:",
+        "Pose models on the same video against the full model (smoothing on), run frame by frame in turn: "
+        "per-frame time, the arm joints' distance, and the servo degrees the default pipeline sends:",
         "",
-        "| model | frames | ms per frame, median (p99) | arm joints, median mm | servo, median deg "
-        "| servo, p95 deg |",
-        "|---|---|---|---|---|---|",
-        f"| full (default) | {len(w['pose_ms']['full'])} | {_cell(w['pose_ms']['full'])} | 0 | 0 | 0 |",
+        "| model | frames | ms per frame, median (p99) | median time / full's | arm joints, median mm "
+        "| servo, median deg | servo, p95 deg |",
+        "|---|---|---|---|---|---|---|",
+        f"| full (default) | {len(w['model_ms']['full'])} | {_cell(w['model_ms']['full'])} | 1 | 0 | 0 | 0 |",
     ]
+    full = float(np.median(w["model_ms"]["full"]))
     for name, d in w["models"].items():
+        ratio = np.median(w["model_ms"][name]) / full
         out.append(
-            f"| {name} | {d['frames']} | {_cell(w['pose_ms'][name])} | {d['joint_median_mm']:.1f} | "
-            f"{d['servo_median_deg']:.2f} | {d['servo_p95_deg']:.2f} |"
+            f"| {name} | {d['frames']} | {_cell(w['model_ms'][name])} | {ratio:.2f} | {d['joint_median_mm']:.1f} "
+            f"| {d['servo_median_deg']:.2f} | {d['servo_p95_deg']:.2f} |"
         )
     if not w["lite_available"]:
         out += ["", f"Lite model not measured: {w['lite_why']}."]

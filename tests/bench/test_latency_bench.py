@@ -102,3 +102,17 @@ def test_the_firmware_stream_shows_every_line_and_its_pulses(keraal: tuple[list,
     for sid, angle in last.items():
         width_us = stream["servo_pulses"][sid - 1][-1][1] / (avr.CPU_HZ / 1e6)
         assert width_us == pytest.approx(bench._us(angle), abs=1.0)
+
+
+def test_models_run_in_turn_do_not_disturb_each_other(shared_data: Path) -> None:
+    """Two MediaPipe graphs stepped frame by frame in turn give what each gives alone: the same landmarks."""
+    pytest.importorskip("mediapipe", reason="mediapipe is not installed: pip install 'telearm[mediapipe]'")
+    video = shared_data / "video" / "dumbells.mp4"
+    if not video.is_file():
+        pytest.skip(f"{video} is absent")
+    runs = bench.compare_models(video, {"a": {}, "b": {}, "raw": {"smooth": False}}, max_frames=8)
+    (a, ta), (b, tb), (raw, _) = runs["a"], runs["b"], runs["raw"]
+    assert len(a) == len(b) == len(raw) == len(ta) == len(tb) == 8
+    np.testing.assert_array_equal(np.array([s.positions for s in a]), np.array([s.positions for s in b]))
+    assert bench.model_difference(a, b)["joint_median_mm"] == 0.0
+    assert bench.model_difference(a, raw)["joint_median_mm"] > 0.0
