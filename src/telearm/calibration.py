@@ -166,7 +166,7 @@ class Calibration:
             invert = spec.invert != m.invert_toggled
             if m.zero is not None or m.invert_toggled:
                 zero = spec.rest if m.zero is None else m.zero
-                keys["trim"] = round(_trim(spec, zero, invert), 1)
+                keys["trim"] = round(rest_trim(spec, zero, invert), 1)
                 keys["rest"] = round(zero, 1)
             if m.invert_toggled:
                 keys["invert"] = invert
@@ -174,7 +174,7 @@ class Calibration:
         return out
 
 
-def _trim(spec: ServoSpec, zero: float, invert: bool) -> float:
+def rest_trim(spec: ServoSpec, zero: float, invert: bool) -> float:
     """The trim that puts the servo at ``zero`` when the operator is in the rest pose, under ``invert``.
 
     The rest pose's angle is read back through the drive the robot uses by default (a servo that names a
@@ -195,7 +195,8 @@ def _trim(spec: ServoSpec, zero: float, invert: bool) -> float:
 
 def write_calibrated(source: Path, values: dict[int, dict[str, object]], out: Path) -> Robot:
     """A copy of robot file ``source`` with ``values`` set on its servos (by id), comments kept; the copy is
-    loaded back as any robot file and returned. Nothing is left at ``out`` if it does not load."""
+    loaded back as any robot file and returned. It is checked before it replaces ``out`` (which may be
+    ``source`` itself, a copy calibrated before): nothing changes at ``out`` if it does not load."""
     import tomlkit
 
     doc = tomlkit.parse(source.read_text(encoding="utf-8"))
@@ -205,12 +206,17 @@ def write_calibrated(source: Path, values: dict[int, dict[str, object]], out: Pa
     for table in tables:
         for key, value in values.get(int(table["id"]), {}).items():
             table[key] = value
-    out.write_text(tomlkit.dumps(doc), encoding="utf-8")
+    tmp = out.with_name(out.name + ".tmp")
+    tmp.write_text(tomlkit.dumps(doc), encoding="utf-8")
     try:
-        return load_robot(out)
+        load_robot(tmp)
     except Exception:
-        out.unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
+    tmp.replace(out)
+    return load_robot(out)
 
 
-__all__ = ["HELP", "JOG_SPEED", "MARGIN_DEG", "STEPS", "Calibration", "ServoMarks", "write_calibrated"]
+__all__ = [
+    "HELP", "JOG_SPEED", "MARGIN_DEG", "STEPS", "Calibration", "ServoMarks", "rest_trim", "write_calibrated",
+]  # fmt: skip

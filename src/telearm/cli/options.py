@@ -114,6 +114,9 @@ class PipelineSpec:
     #: ``kinematic`` or ``paper``; None: ``kinematic`` when the robot file describes its arms ([arm.*]), else
     #: ``paper`` (a robot described by its servos alone has no chain to solve on)
     retarget: str | None = None
+    #: An operator file (``telearm calibrate --operator``) whose arm lengths seed the tracking gate; None: the
+    #: gate learns them from the first frames
+    operator: str | None = None
 
     @property
     def label(self) -> str:
@@ -143,6 +146,7 @@ def spec_from_args(args: argparse.Namespace, default_filter: str = DEFAULT_FILTE
         joint_filter=j,
         joint_params=parse_params(getattr(args, "joint_param", None), "--joint-param"),
         retarget=getattr(args, "retarget", None),
+        operator=getattr(args, "operator", None),
     )
 
 
@@ -182,7 +186,19 @@ def build_pipeline(spec: PipelineSpec) -> Pipeline:
         raise  # a robot file without arm chains, ...: already a clear user error
     except (TypeError, ValueError) as e:
         raise ParameterError(str(e)) from None
+    if spec.operator:
+        _seed_gate(va, spec.operator)
     return Pipeline(va, angle_filter, robot, joint_smoother=joints)
+
+
+def _seed_gate(va: object, operator: str) -> None:
+    """Seed the kinematic retargeter's tracking gate with an operator file's lengths."""
+    from telearm.operator_file import load_operator
+    from telearm.vectorize.kinematic import KinematicRetargeter
+
+    if not isinstance(va, KinematicRetargeter):
+        raise ParameterError("--operator seeds the kinematic retargeter's gate: --retarget paper has none")
+    va.gate.seed(load_operator(operator))
 
 
 def add_filter_options(p: argparse.ArgumentParser, default: str = DEFAULT_FILTER) -> None:
@@ -215,6 +231,11 @@ def add_retarget_option(p: argparse.ArgumentParser) -> None:
 def add_pipeline_options(p: argparse.ArgumentParser) -> None:
     """The robot file, the retargeter and the filtering options: what :func:`spec_from_args` reads."""
     p.add_argument("--robot", default=DEFAULT_ROBOT, help="robot description TOML (default: %(default)s)")
+    p.add_argument(
+        "--operator", default=None, metavar="FILE",
+        help="operator file from `telearm calibrate --operator`: its arm lengths seed the tracking gate "
+        "(default: the gate learns them from the first frames)",
+    )  # fmt: skip
     add_retarget_option(p)
     add_filter_options(p)
 

@@ -17,8 +17,9 @@ the forearm alone -> the wrist; the upper arm alone -> the shoulder if the shoul
 else the elbow; the shoulder width alone -> the shoulder farther from its half of the width around
 SpineShoulder (both where there is none).
 
-Learning: a length's reference is the median of its first ``warmup`` confident samples, then an exponential
-average (``learn_rate`` a frame) of accepted confident samples only, so a failure never teaches the gate.
+Learning: a length's reference is the median of its first ``warmup`` confident samples (or, seeded from an
+operator file, the calibrated length from the first frame on), then an exponential average (``learn_rate`` a
+frame) of accepted confident samples only, so a failure never teaches the gate.
 """
 
 from __future__ import annotations
@@ -64,6 +65,7 @@ class TrackingGate:
         length_tolerance: float = 0.35,
         warmup: int = 10,
         learn_rate: float = 0.02,
+        seed: tuple[float, ...] | None = None,
     ) -> None:
         if len(max_speed) != 3 or min(max_speed) <= 0:
             raise ValueError("max_speed must be three positive speeds (shoulder, elbow, wrist) in m/s")
@@ -74,10 +76,23 @@ class TrackingGate:
         self.length_tolerance = float(length_tolerance)
         self.warmup = int(warmup)
         self.learn_rate = float(learn_rate)
+        self._seed: tuple[float, ...] | None = None
+        if seed is not None:
+            self.seed(seed)
+        self.reset()
+
+    def seed(self, lengths: tuple[float, ...]) -> None:
+        """Start from known lengths (an operator file, :data:`LENGTHS` order, metres) instead of learning them
+        from the first frames; every reset starts from them again. They are still refined as the gate learns."""
+        values = tuple(float(v) for v in lengths)
+        if len(values) != len(LENGTHS) or not all(math.isfinite(v) and v > 0 for v in values):
+            raise ValueError(f"seed must be {len(LENGTHS)} positive lengths in metres ({', '.join(LENGTHS)})")
+        self._seed = values
         self.reset()
 
     def reset(self) -> None:
-        self.reference = [math.nan] * len(LENGTHS)  #: learned lengths (m), NaN until warmed up
+        #: learned lengths (m), NaN until warmed up (or the seed's)
+        self.reference = list(self._seed) if self._seed is not None else [math.nan] * len(LENGTHS)
         self._first: list[list[float]] = [[] for _ in LENGTHS]
         self._last: list[list[float] | None] = [None] * 6  # last accepted position per arm joint
         self._last_t = [-math.inf] * 6
