@@ -17,7 +17,7 @@ $(STAMP): pyproject.toml
 	touch $@
 
 $(TEST_STAMP): $(STAMP)
-	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,urdf,net,video]'
+	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,ros2-zenoh,urdf,net,video]'
 	touch $@
 
 demo: $(STAMP)
@@ -43,7 +43,7 @@ bench: $(TEST_STAMP)
 	$(BIN)/python bench/pipeline.py
 
 $(MUTATION_STAMP): $(TEST_STAMP)
-	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,urdf,net,mutation]'
+	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,ros2-zenoh,urdf,net,mutation]'
 	touch $@
 
 # Mutation testing of the core modules ([tool.mutmut] in pyproject.toml), then docs/mutation.md from the

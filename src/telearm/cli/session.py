@@ -13,7 +13,7 @@ import signal
 import time
 from collections.abc import Iterable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -34,6 +34,9 @@ from telearm.links.base import Link
 from telearm.links.open import emulated_controller_for
 from telearm.links.serial_link import SerialLink
 from telearm.pipeline import FrameResult, LiveSummary, Pipeline, run_live
+
+if TYPE_CHECKING:
+    from telearm.ros2_zenoh import JointStatePublisher
 from telearm.shutdown import graceful_signals
 from telearm.skeleton import Skeleton
 from telearm.sources import SOURCE_SPECS, load_recording, open_source
@@ -104,6 +107,22 @@ def _joint_state_model(pipe: Pipeline) -> RobotModel | None:
 
 
 @contextlib.contextmanager
+def _ros2_out(args: argparse.Namespace, pipe: Pipeline) -> Iterator[tuple[JointStatePublisher, RobotModel] | None]:
+    """The live ``/joint_states`` publisher of ``--ros2-out`` (rmw_zenoh's wire), or None without it."""
+    if not getattr(args, "ros2_out", None):
+        yield None
+        return
+    if not pipe.robot.extra.get("arm"):
+        raise ParameterError(f"--ros2-out publishes the robot's joints: {pipe.robot.name} has no [arm.*] chains")
+    from telearm.ros2_zenoh import JointStatePublisher
+
+    with JointStatePublisher(args.ros2_out, args.ros2_domain, wait_s=args.ros2_wait) as pub:
+        print(f"telearm: /joint_states on {pub.key} via {args.ros2_out}"
+              + ("" if pub.matched else f" (no subscriber yet after {args.ros2_wait:g} s; publishing anyway)"))
+        yield pub, load_robot_model(pipe.robot)
+
+
+@contextlib.contextmanager
 def _link(args: argparse.Namespace, pipe: Pipeline) -> Iterator[tuple[Link, str]]:
     if args.port:
         with open_live_link(args.port, args, pipe) as link:
@@ -136,14 +155,22 @@ def _session(
         flag = stack.enter_context(_graceful_interrupt(source))
 
         model = _joint_state_model(pipe) if writer is not None else None
+        ros2 = stack.enter_context(_ros2_out(args, pipe))
 
         def on_frame(r: FrameResult, s: LiveSummary) -> None:
             if writer is not None:
                 record_frame(writer, r, model)
+            if ros2 is not None:
+                names, radians = ros2[1].joint_state(r.servo)
+                if names:
+                    ros2[0].publish(names, radians)
             status(r, s)
 
         print(f"telearm: {args.source_name} -> {name}" + (f", recording {out}" if out else ""))
         summary = run_live(pipe, _until(frames, flag, writer), link, on_frame)
+        if ros2 is not None:
+            failed = f", {ros2[0].failed} refused by Zenoh" if ros2[0].failed else ""
+            print(f"/joint_states: {ros2[0].sequence} messages published{failed}")
         if writer is not None and summary.frames:
             t_end = summary.last_t
             writer.write_commands(t_end, pipe.safety.rest_commands(), ("rest",) * len(pipe.map.ids),
@@ -234,6 +261,15 @@ def _pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--baud", type=positive_baud, default=115200)
     add_link_options(p)
     p.add_argument("--quiet", action="store_true", help="no live status line")
+    p.add_argument(
+        "--ros2-out", nargs="?", const="tcp/127.0.0.1:7447", default=None, metavar="ENDPOINT",
+        help="also publish the robot's joints live as ROS 2 /joint_states, the way rmw_zenoh carries topics, "
+        "through the Zenoh router at ENDPOINT (default: rmw_zenohd's tcp/127.0.0.1:7447); needs the ros2-zenoh "
+        "extra",
+    )  # fmt: skip
+    p.add_argument("--ros2-domain", type=int, default=0, help="ROS_DOMAIN_ID for --ros2-out (default: 0)")
+    p.add_argument("--ros2-wait", type=float, default=2.0, metavar="S",
+                   help="seconds to wait for a ROS 2 subscriber before the first frame (default: %(default)s)")
 
 
 def register(sub: Any) -> None:

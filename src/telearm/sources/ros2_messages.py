@@ -33,6 +33,11 @@ def joint_state_schema() -> tuple[str, bytes]:
     return JOINT_STATE, text.encode("utf-8")
 
 
+def type_hash(ros_type: str = JOINT_STATE) -> str:
+    """The message's RIHS01 type hash (REP 2011), as ROS 2 since Iron puts it on the wire: rmw_zenoh keys."""
+    return str(_typestore().hash_rihs01(ros_type))
+
+
 def encode_joint_state(t: float, names: Sequence[str], positions: Sequence[float], frame_id: str = "") -> bytes:
     """One JointState (stamp ``t`` seconds, ``positions`` in radians) as CDR bytes."""
     if len(names) != len(positions):
