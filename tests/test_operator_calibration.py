@@ -14,18 +14,19 @@ import pytest
 from telearm.calibration import rest_trim, write_calibrated
 from telearm.cli.options import PipelineSpec, build_pipeline
 from telearm.errors import ParameterError
-from telearm.evaluation.operator import CANONICAL, Operator
+from telearm.evaluation.operator import Operator
 from telearm.formats.csv_generic import write_csv
 from telearm.kinematics import RobotModel, load_robot_model
 from telearm.links.emulator import EmulatedController, emulated_controller
 from telearm.links.open import open_link
 from telearm.operator_file import OperatorFileError, load_operator, write_operator
+from telearm.pose.arm_pose import SEGMENTS
 from telearm.pose.gate import TrackingGate
 from telearm.pose.named_poses import POSES, CaptureError, capture, find_holds, held_lengths
 from telearm.protocols import make_protocol
 from telearm.servo import load_robot
-from telearm.sign_check import SignCheck, robot_directions
-from telearm.skeleton import SkeletonSequence
+from telearm.sign_check import SignCheck, describe, robot_directions
+from telearm.skeleton import CANONICAL, SkeletonSequence
 from telearm.sources import load_recording
 from telearm.vectorize.kinematic import KinematicRetargeter
 
@@ -245,3 +246,32 @@ def test_the_command_calibrates_an_operator_from_a_recording(tmp_path: Path) -> 
     assert f"wrote {robot}: invert flipped on servo 2" in proc.stdout
     assert load_robot(robot).servos[1].invert is True  # the calibrated copy itself, checked as it loads
     assert "# The paper's robot" in robot.read_text()
+
+
+def test_a_reversed_servo_calibrated_on_its_mirrored_side_is_found_by_trying_it_the_other_way(
+    tmp_path: Path,
+) -> None:
+    """Servo 6 mounted reversed: its zero and stops were jogged to where they really are (arm down at 4.5,
+    stops 0.5 and 116), but ``invert`` was not set. The file's sign cannot lift the left arm at all, so no pose
+    moves servo 6; the T-pose's forward kinematics names it, and moving it the other way settles it."""
+    spec = load_robot(TELEBOT).servos[5]
+    as_jogged = {6: {"rest": 4.5, "trim": rest_trim(spec, 4.5, False), "limits": [2.5, 114.0]}}
+    jogged = write_calibrated(TELEBOT, as_jogged, tmp_path / "jogged.toml")
+    as_built = {6: {"rest": 4.5, "trim": rest_trim(spec, 4.5, True), "limits": [2.5, 114.0], "invert": True}}
+    truth = load_robot_model(write_calibrated(TELEBOT, as_built, tmp_path / "built.toml"))
+    model = load_robot_model(jogged)
+    sent: list[bytes] = []
+    check = SignCheck(model, make_protocol("telearm-ascii"), sent.append, capture(posed(TEN_SECONDS)).directions)
+    t_pose = check.follows[0]
+    assert t_pose.flips == (6,) and "it would with servo 6 turning the other way" in t_pose.problems()[0]
+    (step,) = [s for s in check.steps if s.servo_id == 6]
+    assert step.flipped and "trying it the other way round" in step.question()
+    assert model.robot is not None and jogged.servos[5].limits[0] <= step.after[5] <= jogged.servos[5].limits[1]
+    while not check.done:
+        s = check.steps[check.index]
+        # The person looks: does the named segment now point the way the question says?
+        seen = describe(robot_directions(truth, s.after)[SEGMENTS.index(s.segment)])
+        check.key("y" if seen == s.to_words else "n")
+    assert check.wrong == [6]
+    fixed = write_calibrated(tmp_path / "jogged.toml", check.values(), tmp_path / "jogged.toml")
+    assert truth.robot is not None and fixed.servos[5] == truth.robot.servos[5]

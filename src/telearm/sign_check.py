@@ -7,9 +7,12 @@ commands says where each robot segment ends up: a segment that cannot follow the
 servos whose limits stop it (widened, the arm would follow better). Then each servo that the pose moves is
 moved alone, slowly, towards its pose value while the user watches: forward kinematics of that one command says
 which segment should swing from where to where ("right upper arm: from pointing down to pointing right"), and
-the user answers ``y`` or ``n``. A servo that turns the wrong way gets ``invert`` flipped, with the trim that
-keeps its rest pose where calibration put it. Only the robot can tell which way a servo really turns: the
-robot file's numbers agree with themselves by construction, so the user's eyes are the check.
+the user answers ``y`` or ``n``. Where a pose cannot be reached at all but would be with one servo turning the
+other way (a servo mounted reversed whose stops were marked on the side its sign never asks for), that servo
+is moved alone the other way, inside its limits, and a ``y`` confirms it is reversed. A servo that turns the
+wrong way gets ``invert`` flipped, with the trim that keeps its rest pose where calibration put it. Only the
+robot can tell which way a servo really turns: the robot file's numbers agree with themselves by
+construction, so the user's eyes are the check.
 """
 
 from __future__ import annotations
@@ -65,12 +68,18 @@ class ServoStep:
     segment: str
     from_words: str
     to_words: str
+    #: True: the move is what the servo would do mounted the other way round (the robot file's sign cannot
+    #: reach the pose); ``y`` then means its sign is wrong.
+    flipped: bool = False
 
     def question(self) -> str:
         arm, part = self.segment.split(".")
         what = f"{arm} {'upper arm' if part == 'upper' else 'forearm'}"
+        why = (
+            "the robot file's sign cannot reach this pose; trying it the other way round: " if self.flipped else ""
+        )
         return (
-            f"[{LABELS[self.pose]}] servo {self.servo_id} ({self.servo_name}) moves alone "
+            f"[{LABELS[self.pose]}] {why}servo {self.servo_id} ({self.servo_name}) moves alone "
             f"{self.before[self.index]:.0f} -> {self.after[self.index]:.0f} deg: the robot's {what} should swing "
             f"from pointing {self.from_words} to pointing {self.to_words}. Did it? y / n"
         )
@@ -85,12 +94,16 @@ class Follow:
     #: Servos at one of their limits whose limits, widened to the protocol's range, would let the arm follow
     #: better: the limits that stop the arm.
     at_limit: tuple[int, ...]
+    #: Servos whose ``invert`` flipped (rest kept) would let the robot follow: sign suspects.
+    flips: tuple[int, ...] = ()
 
     def problems(self, tolerance: float = FOLLOW_TOLERANCE_DEG) -> list[str]:
         bad = [f"{s} {e:.0f} deg" for s, e in self.error_deg.items() if e > tolerance]
         if not bad:
             return []
         where = f"; at their limits: servos {list(self.at_limit)}" if self.at_limit else ""
+        if self.flips:
+            where += f"; it would with servo {', '.join(map(str, self.flips))} turning the other way"
         return [f"{LABELS[self.pose]}: the robot does not follow the operator ({', '.join(bad)}){where}"]
 
 
@@ -133,7 +146,24 @@ def follow(model: RobotModel, pose: str, operator: FloatArray) -> Follow:
             better, _ = _errors(model_from_robot(widened), operator)
             if sum(better.values()) < sum(err.values()) - 1.0:
                 ids.append(s.id)
-    return Follow(pose, err, tuple(ids))
+    flips = tuple(s.id for s in robot.servos if s.joint is not None and _follows(flipped(model, s.id), operator))
+    return Follow(pose, err, tuple(ids), flips if not _follows(model, operator) else ())
+
+
+def flipped(model: RobotModel, servo_id: int) -> RobotModel:
+    """The robot with one servo's ``invert`` flipped and its rest pose kept (the trim that keeps it)."""
+    assert model.robot is not None
+    robot = model.robot
+    servos = tuple(
+        replace(s, invert=not s.invert, trim=rest_trim(s, s.rest, not s.invert)) if s.id == servo_id else s
+        for s in robot.servos
+    )
+    return model_from_robot(replace(robot, servos=servos))
+
+
+def _follows(model: RobotModel, operator: FloatArray) -> bool:
+    err, _ = _errors(model, operator)
+    return max(err.values(), default=0.0) <= FOLLOW_TOLERANCE_DEG
 
 
 def _errors(model: RobotModel, operator: FloatArray) -> tuple[dict[str, float], FloatArray]:
@@ -183,6 +213,27 @@ def servo_steps(
     return steps
 
 
+def flip_step(model: RobotModel, servo_id: int, pose: str, operator: FloatArray) -> ServoStep | None:
+    """The move that tells whether a sign suspect really is mounted the other way round: from the rest pose,
+    the servo alone to where the flipped robot needs it for ``pose`` (forward kinematics of the flipped robot
+    says what that looks like). None when that moves nothing visible."""
+    assert model.robot is not None
+    other = flipped(model, servo_id)
+    k = [s.id for s in model.robot.servos].index(servo_id)
+    before = np.array([s.rest for s in model.robot.servos])
+    after = before.copy()
+    after[k] = pose_servo(other, operator)[0][k]
+    a, b = robot_directions(other, before), robot_directions(other, after)
+    with np.errstate(invalid="ignore"):
+        moved = np.nan_to_num(np.linalg.norm(b - a, axis=-1), nan=0.0)
+    if moved.max() < 0.1:
+        return None
+    seg = int(np.flatnonzero(moved >= 0.9 * moved.max())[0])
+    spec = model.robot.servos[k]
+    words = describe(a[seg]), describe(b[seg])
+    return ServoStep(pose, servo_id, spec.name, before, after, k, SEGMENTS[seg], *words, flipped=True)
+
+
 @dataclass
 class SignCheck:
     """The interactive check: feed it the user's answers with :meth:`key`; it moves the robot through ``send``.
@@ -209,11 +260,17 @@ class SignCheck:
         for pose in CHECK_POSES:
             if pose not in self.directions:
                 continue
-            self.follows.append(follow(self.model, pose, self.directions[pose]))
+            result = follow(self.model, pose, self.directions[pose])
+            self.follows.append(result)
             for step in servo_steps(self.model, pose, self.directions[pose]):
                 if step.servo_id not in asked:
                     asked.add(step.servo_id)
                     self.steps.append(step)
+            for sid in result.flips:
+                hypothesis = None if sid in asked else flip_step(self.model, sid, pose, self.directions[pose])
+                if hypothesis is not None:
+                    asked.add(sid)
+                    self.steps.append(hypothesis)
         self._show()
 
     @property
@@ -224,6 +281,8 @@ class SignCheck:
         return [s.id for s in self.model.robot.servos if s.id not in asked]
 
     def _send(self, servo: FloatArray) -> None:
+        """Servo degrees, never outside the robot file's limits, at the jog speed."""
+        servo = np.clip(servo, self._map.lower, self._map.upper)
         cmds = self._map.commands(servo, np.full(len(servo), JOG_SPEED))
         self.send(self.protocol.encode(cmds, self.model.robot.checksum if self.model.robot else False))
 
@@ -248,8 +307,9 @@ class SignCheck:
         if self.done:
             return self.summary()
         if k in "yn":
-            if k == "n":
-                self.wrong.append(self.steps[self.index].servo_id)
+            step = self.steps[self.index]
+            if (k == "n") != step.flipped:  # as predicted, or (tried the other way round) as the flip predicts
+                self.wrong.append(step.servo_id)
             self.index += 1
             self._show()
         elif k == "r":
@@ -281,5 +341,5 @@ class SignCheck:
 
 __all__ = [
     "CHECK_POSES", "FOLLOW_TOLERANCE_DEG", "MIN_MOVE_DEG", "Follow", "ServoStep", "SignCheck", "describe",
-    "follow", "pose_servo", "robot_directions", "servo_steps",
+    "flip_step", "flipped", "follow", "pose_servo", "robot_directions", "servo_steps",
 ]  # fmt: skip
