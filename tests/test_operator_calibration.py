@@ -275,3 +275,22 @@ def test_a_reversed_servo_calibrated_on_its_mirrored_side_is_found_by_trying_it_
     assert check.wrong == [6]
     fixed = write_calibrated(tmp_path / "jogged.toml", check.values(), tmp_path / "jogged.toml")
     assert truth.robot is not None and fixed.servos[5] == truth.robot.servos[5]
+
+
+def test_poppy_is_checked_over_its_emulated_dynamixel_bus(tmp_path: Path) -> None:
+    """Poppy Humanoid (URDF arms, Dynamixel servos): without --port the check runs on an emulated Dynamixel
+    bus that checks every packet; the arm rotations are the servos these poses cannot check, and it says so."""
+    pytest.importorskip("urchin", reason="Poppy's arms come from its URDF: the urdf extra")
+    pytest.importorskip("dynamixel_sdk", reason="Poppy's servos: the dynamixel extra")
+    rec = tmp_path / "capture.csv"
+    write_csv(rec, posed(TEN_SECONDS))
+    poppy = ROOT / "robots" / "poppy_humanoid" / "poppy.toml"
+    proc = subprocess.run(
+        [sys.executable, "-m", "telearm.cli", "calibrate", "--robot", str(poppy), "--operator", str(rec),
+         "--operator-out", str(tmp_path / "me.toml")],
+        input="y" * 6, capture_output=True, text=True, timeout=120, cwd=ROOT,
+    )  # fmt: skip
+    assert proc.returncode == 0, proc.stderr
+    assert "emulated Dynamixel bus" in proc.stdout
+    assert "every servo checked turned the right way (6 checked)" in proc.stdout
+    assert "not checked (no captured pose moves them): servo 53, 43" in proc.stdout

@@ -16,9 +16,9 @@ from typing import IO, Any
 from telearm.calibration import HELP, MARGIN_DEG, Calibration, write_calibrated
 from telearm.cli.options import DEFAULT_ROBOT, positive_baud, robot_path
 from telearm.errors import ParameterError
-from telearm.links.open import open_link
-from telearm.protocols import make_protocol
-from telearm.servo import load_robot
+from telearm.links.open import emulated_controller_for, open_link
+from telearm.protocols import MODEL_PROTOCOLS, make_protocol
+from telearm.servo import Robot, load_robot
 from telearm.skeleton import SkeletonSequence
 
 
@@ -40,14 +40,20 @@ def keys(stream: IO[str]) -> Iterator[str]:
 
 
 @contextlib.contextmanager
-def _port(port: str | None, robot_ids: tuple[int, ...]) -> Iterator[tuple[str, str]]:
+def _port(port: str | None, robot: Robot) -> Iterator[tuple[str, str]]:
+    """The robot's port, or an emulated controller that speaks its protocol (a Dynamixel bus for Dynamixel)."""
     if port:
         yield port, port
         return
+    hint = " (try it out; give --port for a real robot)"
+    if robot.protocol in MODEL_PROTOCOLS:
+        with emulated_controller_for(robot, "emulator") as (path, name):
+            yield path, name + hint
+        return
     from telearm.links.emulator import emulated_controller
 
-    with emulated_controller(ids=robot_ids) as (path, _ctl):
-        yield path, "emulated controller (try it out; give --port for a real robot)"
+    with emulated_controller(ids=tuple(s.id for s in robot.servos)) as (path, _ctl):
+        yield path, "emulated controller" + hint
 
 
 def _capture_frames(spec: str, seconds: float, fmt: str | None) -> SkeletonSequence:
@@ -96,7 +102,7 @@ def cmd_operator(args: argparse.Namespace, source: Path) -> int:
     model = load_robot_model(robot)
     protocol = make_protocol(robot.protocol, robot.model)
     ids = tuple(s.id for s in robot.servos)
-    with _port(args.port, ids) as (port, name), open_link(port, args.baud, protocol, ids) as link:
+    with _port(args.port, robot) as (port, name), open_link(port, args.baud or robot.baud, protocol, ids) as link:
         print(f"sign check: {robot.name} on {name}. Watch the robot; answer y or n for each move.")
         check = SignCheck(model, protocol, link.write, cap.directions)
         print(check.prompt(), flush=True)
@@ -137,7 +143,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise ParameterError("--out must not be the robot file itself: calibration writes a copy")
     protocol = make_protocol(robot.protocol, robot.model)
     ids = tuple(s.id for s in robot.servos)
-    with _port(args.port, ids) as (port, name), open_link(port, args.baud, protocol, ids) as link:
+    with _port(args.port, robot) as (port, name), open_link(port, args.baud or robot.baud, protocol, ids) as link:
         print(f"telearm calibrate: {robot.name} on {name}")
         print("Put the robot where every joint can move freely. Zero pose = the robot file's rest pose.")
         print(HELP)
@@ -160,7 +166,9 @@ def register(sub: Any) -> None:
     p = sub.add_parser("calibrate", help="jog each servo to its zero pose and stops; write a calibrated copy")
     p.add_argument("--robot", default=DEFAULT_ROBOT, help="robot file to start from (default: %(default)s)")
     p.add_argument("--port", default=None, help="serial port of the robot (default: an emulated controller)")
-    p.add_argument("--baud", type=positive_baud, default=115200)
+    p.add_argument(
+        "--baud", type=positive_baud, default=None, help="baud rate (default: the robot file's [robot] baud)"
+    )
     p.add_argument("--out", default=None, help="calibrated copy to write (default: <robot>.calibrated.toml)")
     p.add_argument(
         "--margin",
