@@ -36,3 +36,14 @@ def test_the_fresh_file_is_far_from_the_robot_as_built(tmp_path: Path) -> None:
     assert bench.jog_keys(90.0, 94.0, 2.0) == ("++", 2.0)
     assert bench.jog_keys(94.0, 6.0, 2.0) == ("3--------2----", 2.0)
     assert np.isclose(bench.capture_sequence().duration, 299 / 30)
+
+
+def test_the_results_section_is_replaced_in_place(tmp_path: Path) -> None:
+    doc = tmp_path / "results.md"
+    doc.write_text("# Results\n\nbefore\n")
+    rows = [bench.Row("copy the robot file"), bench.Row("a", 3, 2, 1.0, 2.0), bench.Row("b"), bench.Row("c")]
+    bench.write_results(doc, bench.markdown(rows, bench.Row("total", 3, 2, 1.0, 2.0), 0.0))
+    bench.write_results(doc, bench.markdown(rows, bench.Row("total (again)", 3, 2, 1.0, 2.0), 0.0))
+    text = doc.read_text()
+    assert text.startswith("# Results\n\nbefore\n") and text.count("calibration_walkthrough.py: begin") == 1
+    assert "total (again)" in text and "| total |" not in text
