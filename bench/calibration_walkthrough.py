@@ -152,16 +152,23 @@ class Terminal:
                 return m
             left = deadline - time.monotonic()
             if left <= 0 or (self.proc.poll() is not None and not select.select([self.fd], [], [], 0)[0]):
+                self.kill()  # never leave the command behind, waiting for keys
                 raise RuntimeError(f"{self.cmd[3]}: no {pattern!r} in its output; last: {self.text[-400:]!r}")
             if select.select([self.fd], [], [], min(left, 0.5))[0]:
                 with contextlib.suppress(OSError):  # the command ended and closed the terminal
                     self.text += os.read(self.fd, 4096).decode(errors="replace")
+
+    def kill(self) -> None:
+        if self.proc.poll() is None:
+            self.proc.kill()
+            self.proc.wait(timeout=10)
 
     def wait_for_keys(self, timeout: float = 30.0) -> None:
         """Until the command reads single keys (cbreak): typed before, a key would wait for Enter."""
         deadline = time.monotonic() + timeout
         while termios.tcgetattr(self.fd)[3] & termios.ICANON:
             if time.monotonic() > deadline:
+                self.kill()
                 raise RuntimeError(f"{self.cmd[3]}: the terminal never left line mode")
             time.sleep(0.01)
 
