@@ -76,6 +76,12 @@ def main() -> None:
             time.sleep(1 / 30)
         print(f"sent 90 extreme frames to {boot[-1][:8]}", flush=True)
     elif mode == "replay":
+        # Reliable and blocking, as an attacker may choose: every replayed frame reaches the robot (best effort
+        # loses some on a loaded machine), so the test can count each one refused.
+        pub.undeclare()
+        pub = session.declare_publisher(
+            key, congestion_control=zenoh.CongestionControl.BLOCK, reliability=zenoh.Reliability.RELIABLE
+        )
         frames = [bytes.fromhex(line) for line in out.read_text().split()]
         for data in [*frames, *reversed(frames)]:
             pub.put(data)
