@@ -1,11 +1,13 @@
 #!/usr/bin/env bash
-# Installs the Debian packages that the firmware build and its emulator tests need, when they are missing.
+# Installs the Debian packages that the firmware build and its emulator tests need, and the browser (chromium)
+# that the live view's tests drive headless, when they are missing.
 # Runs apt-get as root (CI) or through password-less sudo; otherwise says what to install and carries on:
 # the firmware tests then skip with that reason, and the Python tests still run.
 # Under CI (the environment variable CI set, and not "0" or "false") a package that cannot be installed is
 # an error instead: a green CI must mean the firmware was really built and tested.
 set -u
-PKGS=(gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev pkg-config cmake g++ libgtest-dev clang libclang-rt-14-dev)
+PKGS=(gcc-avr avr-libc binutils-avr simavr libsimavr-dev libelf-dev pkg-config cmake g++ libgtest-dev clang libclang-rt-14-dev
+  chromium)
 
 case "${CI:-}" in
   "" | 0 | false | False | FALSE) strict="" ;;
@@ -15,7 +17,7 @@ esac
 # give_up MESSAGE: a note and carry on (a user's machine), or an error (CI).
 give_up() {
   if [ -n "$strict" ]; then
-    echo "error: $1 (CI=$CI: the firmware tests must run)" >&2
+    echo "error: $1 (CI=$CI: the firmware and browser tests must run)" >&2
     exit 1
   fi
   echo "note: $1; they will be skipped" >&2

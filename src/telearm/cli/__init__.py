@@ -1,8 +1,9 @@
 """The ``telearm`` command: the parser, and ``main``, which turns a user's error into one line and exit 2.
 
 One module per command family registers its subcommands: ``live`` (demo, run), ``batch`` (angles),
-``session`` (record, replay, convert), ``evaluate`` (eval, report), ``calibrate`` and ``stations``
-(keys, robot, operator: the two network stations). Stages never import this package.
+``session`` (record, replay, convert), ``evaluate`` (eval, report), ``calibrate``, ``stations``
+(keys, robot, operator: the two network stations) and ``view`` (a session in the browser). Stages never
+import this package.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from telearm.cli import batch, calibrate, evaluate, live, session, stations
+from telearm.cli import batch, calibrate, evaluate, live, session, stations, view
 from telearm.cli.live import DEMO_RECORDING
 from telearm.errors import TelearmError
 
@@ -28,6 +29,7 @@ def make_parser() -> argparse.ArgumentParser:
     session.register(sub)
     calibrate.register(sub)
     stations.register(sub)
+    view.register(sub)
     return parser
 
 

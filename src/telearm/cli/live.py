@@ -27,6 +27,7 @@ from telearm.cli.options import (
     robot_path,
     spec_from_args,
 )
+from telearm.cli.view import add_view_options, pipeline_view
 from telearm.errors import ParameterError
 from telearm.links.base import Link
 from telearm.links.open import emulated_controller_for
@@ -120,15 +121,20 @@ def live(
     final: Reply | None = None
     # SIGTERM/SIGHUP end the run as Ctrl-C does: rest pose, watchdog off, port closed (docs/safety.md).
     # Installed once the link is open: a signal during the handshake ends the process before any move.
-    with open_live_link(port, args, pipe) as link, graceful_signals() as signals:
+    with (
+        pipeline_view(args, pipe, Path(source).name or "live") as tap,
+        open_live_link(port, args, pipe) as link,
+        graceful_signals() as signals,
+    ):
         status = LiveStatus(total, frames_in, quiet, link=link)
 
         def on_frame(r: FrameResult, s: LiveSummary) -> None:
             frames.append(r)
+            tap.on_frame(r)
             status(r, s)
 
         try:
-            summary = run_live(pipe, frames_in, link, on_frame)
+            summary = run_live(pipe, tap.frames(frames_in), link, on_frame)
         finally:
             stop = getattr(frames_in, "stop", None)
             if callable(stop):
@@ -306,6 +312,7 @@ def register(sub: Any) -> None:
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.add_argument("--settle", type=float, default=8.0, help="seconds to wait for the servos to reach rest")
     add_link_options(p)
+    add_view_options(p)
     p.set_defaults(func=cmd_demo)
 
     p = sub.add_parser("run", help="drive a serial port from a recording (real timing) or a live source")
@@ -321,4 +328,5 @@ def register(sub: Any) -> None:
     p.add_argument("--quiet", action="store_true")
     p.add_argument("--settle", type=float, default=0.5, help="seconds to wait for the servos to reach rest")
     add_link_options(p)
+    add_view_options(p)
     p.set_defaults(func=cmd_run)

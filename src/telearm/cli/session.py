@@ -28,6 +28,7 @@ from telearm.cli.options import (
     positive_baud,
     spec_from_args,
 )
+from telearm.cli.view import add_view_options, pipeline_view
 from telearm.errors import ExtraMissingError, ParameterError
 from telearm.kinematics import RobotModel, load_robot_model
 from telearm.links.base import Link
@@ -148,6 +149,7 @@ def _session(
         "joint_filter": spec.joint_filter,
     }
     with contextlib.ExitStack() as stack:
+        tap = stack.enter_context(pipeline_view(args, pipe, args.source_name))
         writer = stack.enter_context(SessionWriter(out, meta)) if out else None
         link, name = stack.enter_context(_link(args, pipe))
         signals = stack.enter_context(graceful_signals())  # SIGTERM/SIGHUP: rest, close, as Ctrl-C
@@ -164,10 +166,11 @@ def _session(
                 names, radians = ros2[1].joint_state(r.servo)
                 if names:
                     ros2[0].publish(names, radians)
+            tap.on_frame(r)
             status(r, s)
 
         print(f"telearm: {args.source_name} -> {name}" + (f", recording {out}" if out else ""))
-        summary = run_live(pipe, _until(frames, flag, writer), link, on_frame)
+        summary = run_live(pipe, tap.frames(_until(frames, flag, writer)), link, on_frame)
         if ros2 is not None:
             failed = f", {ros2[0].failed} refused by Zenoh" if ros2[0].failed else ""
             print(f"/joint_states: {ros2[0].sequence} messages published{failed}")
@@ -260,6 +263,7 @@ def _pipeline_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--port", default=None, help="serial port (default: an emulated controller on a pty)")
     p.add_argument("--baud", type=positive_baud, default=115200)
     add_link_options(p)
+    add_view_options(p)
     p.add_argument("--quiet", action="store_true", help="no live status line")
     p.add_argument(
         "--ros2-out", nargs="?", const="tcp/127.0.0.1:7447", default=None, metavar="ENDPOINT",

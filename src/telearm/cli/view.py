@@ -1,0 +1,71 @@
+"""``telearm view`` (a session MCAP with a frame scrubber) and the ``--view`` option of the live commands."""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import signal
+import threading
+from collections.abc import Iterator
+from typing import Any
+
+from telearm.cli.options import DEFAULT_ROBOT, robot_path
+from telearm.pipeline import Pipeline
+
+
+def add_view_options(p: argparse.ArgumentParser) -> None:
+    """``--view``: the live 3D view in the browser, at a URL the command prints (loopback only)."""
+    p.add_argument("--view", action="store_true", help="show the run live in the browser (needs telearm[view])")
+    p.add_argument(
+        "--view-port", type=int, default=0, metavar="PORT", help="the page's port (default: a free one)"
+    )
+
+
+@contextlib.contextmanager
+def pipeline_view(args: argparse.Namespace, pipe: Pipeline, title: str) -> Iterator[Any]:
+    """The live view of ``pipe``'s run when ``--view`` was given (a :class:`telearm.view.live.ViewTap`), else a
+    tap that does nothing."""
+    from telearm.view.live import ViewTap
+
+    if not getattr(args, "view", False):
+        yield ViewTap(None)
+        return
+    from telearm.view.live import layout_for, optional_view
+
+    layout = layout_for(pipe.vectorizer.channels, tuple(int(i) for i in pipe.map.ids), pipe.robot.source)
+    with optional_view(True, layout, port=args.view_port, title=title) as view:
+        yield ViewTap(view)
+        if view is not None and view.counts.dropped:
+            c = view.counts
+            print(f"telearm: the view missed {c.dropped} of {c.sent + c.dropped} frames (the view was behind)")
+
+
+def cmd_view(args: argparse.Namespace) -> int:
+    from telearm.sources.mcap_io import read_session
+    from telearm.view.live import require_view_extra
+    from telearm.view.session import SessionView, serve_session
+
+    require_view_extra()
+    robot = args.robot or read_session(args.session).metadata.get("robot") or DEFAULT_ROBOT
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGTERM, lambda *_: stop.set())
+    try:
+        with SessionView(args.session, robot_path(robot), port=args.view_port) as view:
+            print(
+                f"telearm: {args.session} ({len(view.frames)} frames) at {view.url} (Ctrl-C to stop)", flush=True
+            )
+            serve_session(view, stop)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    return 0
+
+
+def register(sub: Any) -> None:
+    """Add ``view`` to the ``telearm`` subparsers."""
+    p = sub.add_parser("view", help="a session MCAP in the browser: 3D, with a frame scrubber (telearm[view])")
+    p.add_argument("session", help="session .mcap (telearm record / replay --out)")
+    p.add_argument("--robot", default=None, help="robot file (default: the one the session names)")
+    p.add_argument(
+        "--view-port", type=int, default=0, metavar="PORT", help="the page's port (default: a free one)"
+    )
+    p.set_defaults(func=cmd_view)
