@@ -85,3 +85,28 @@ def test_robot_markers_follow_the_servos_sent_and_each_has_its_own_radius():
     assert np.linalg.norm(bent["/robot/right/wrist"] - rest["/robot/right/wrist"]) > 0.1
     for name in ("/robot/right/shoulder", "/robot/right/elbow", "/robot/left/wrist"):
         np.testing.assert_allclose(bent[name], rest[name])
+
+
+def test_the_loop_puts_any_joint_set_on_the_canonical_joints_in_one_reused_record():
+    from telearm.angles import Angles
+    from telearm.pipeline import FrameResult
+    from telearm.skeleton import CANONICAL_JOINTS, KINECT_V1, Skeleton
+    from telearm.view.frame import CanonicalRecords
+
+    layout = ViewLayout(CANONICAL.name, ("a", "b"), (1, 2), "")
+    records = CanonicalRecords(layout)
+    pos = np.arange(len(KINECT_V1) * 3, dtype=np.float64).reshape(-1, 3)
+    conf = np.linspace(0.1, 1.0, len(KINECT_V1))
+    sk = Skeleton(2.0, pos, conf, KINECT_V1)
+    result = FrameResult(2.0, Angles(2.0, np.array([1.0, 2.0]), np.ones(2), ("a", "b")), np.array([3.0, 4.0]),
+                         np.array([90.0, np.nan]), (), b"", (TRACKING, IDLE), 0)  # fmt: skip
+    f = decode(layout, records.fill(sk, result))
+    for k, name in enumerate(CANONICAL_JOINTS):
+        if KINECT_V1.has(name):
+            np.testing.assert_array_equal(f.positions[k], pos[KINECT_V1.index(name)])
+            assert f.confidence[k] == conf[KINECT_V1.index(name)]
+        else:  # e.g. the hand tips: Kinect v1 has none
+            assert np.isnan(f.positions[k]).all() and f.confidence[k] == 0.0
+    assert f.raw.tolist() == [1.0, 2.0] and f.filtered.tolist() == [3.0, 4.0] and f.states == (TRACKING, IDLE)
+    with pytest.raises(ValueError, match="need the canonical joint set"):
+        CanonicalRecords(_layout(BLAZEPOSE.name))

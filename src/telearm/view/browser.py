@@ -12,7 +12,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
@@ -78,8 +78,11 @@ def chromium_available() -> str | None:
 
 
 @contextlib.contextmanager
-def open_page(url: str, width: int = 1280, height: int = 720) -> Iterator[Any]:
-    """A Playwright page on ``url`` in headless Chromium, with the scene hook installed in every frame."""
+def open_page(
+    url: str, width: int = 1280, height: int = 720, before_goto: Callable[[Any], None] | None = None
+) -> Iterator[Any]:
+    """A Playwright page on ``url`` in headless Chromium, with the scene hook installed in every frame
+    (``before_goto(page)`` runs first, e.g. to listen to the page's websockets)."""
     why = chromium_available()
     if why is not None:
         raise ExtraMissingError(why)
@@ -90,6 +93,8 @@ def open_page(url: str, width: int = 1280, height: int = 720) -> Iterator[Any]:
         try:
             page = browser.new_page(viewport={"width": width, "height": height})
             page.add_init_script(_HOOK)
+            if before_goto is not None:
+                before_goto(page)
             page.goto(url)
             yield page
         finally:
@@ -97,8 +102,12 @@ def open_page(url: str, width: int = 1280, height: int = 720) -> Iterator[Any]:
 
 
 def view_frame(page: Any, timeout_s: float = 60.0) -> Any:
-    """The frame holding the 3D view (the page's iframe), once its scene exists."""
-    frame = page.wait_for_selector("iframe#view", timeout=timeout_s * 1e3).content_frame()
+    """The frame holding the 3D view (the operator page's iframe, or the page itself when it is viser's own),
+    once its scene exists."""
+    if page.query_selector("iframe#view") is not None or "robot-camera" in page.content():
+        frame = page.wait_for_selector("iframe#view", timeout=timeout_s * 1e3).content_frame()
+    else:
+        frame = page.main_frame
     frame.wait_for_function(
         "() => window.__telearmSpheres && window.__telearmSpheres().length >= 3", timeout=timeout_s * 1e3
     )

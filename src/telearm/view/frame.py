@@ -16,8 +16,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from telearm.pipeline import HOLDING, IDLE, RESTING, TRACKING
-from telearm.skeleton import CANONICAL_JOINTS, JOINT_SETS, JointSet
+from telearm.pipeline import HOLDING, IDLE, RESTING, TRACKING, FrameResult
+from telearm.skeleton import CANONICAL, CANONICAL_JOINTS, JOINT_SETS, JointSet, Skeleton
 
 FloatArray = NDArray[np.float64]
 
@@ -146,3 +146,46 @@ def canonical_index(layout: ViewLayout) -> dict[str, int]:
     """Canonical joint name -> column in the layout's joint set, for the joints the set has."""
     js = layout.joints
     return {name: js.index(name) for name in CANONICAL_JOINTS if js.has(name)}
+
+
+class CanonicalRecords:
+    """Fills one preallocated record per frame, the skeleton put on the canonical joints (a joint its set
+    lacks is NaN with confidence 0): this runs in the loop, once per frame, so it allocates little."""
+
+    def __init__(self, layout: ViewLayout) -> None:
+        if layout.joint_set != CANONICAL.name:
+            raise ValueError(f"canonical records need the canonical joint set, got {layout.joint_set!r}")
+        self.layout = layout
+        self._record = np.zeros(layout.size)
+        self._columns: dict[str, NDArray[np.intp] | None] = {}
+        self._j, self._k, self._s = len(layout.joints), len(layout.channels), len(layout.servo_ids)
+
+    def _columns_of(self, joint_set: JointSet) -> NDArray[np.intp] | None:
+        """Column of each canonical joint in ``joint_set`` (None: it is the canonical order itself); a joint
+        the set lacks reads the extra NaN row appended at the end."""
+        if joint_set.name not in self._columns:
+            cols = np.array([joint_set.index(n) if joint_set.has(n) else len(joint_set) for n in CANONICAL_JOINTS])
+            identity = len(joint_set) == len(CANONICAL_JOINTS) and bool(np.all(cols == np.arange(len(cols))))
+            self._columns[joint_set.name] = None if identity else cols
+        return self._columns[joint_set.name]
+
+    def fill(self, skeleton: Skeleton, result: FrameResult) -> memoryview:
+        """The record of one frame (a view of a buffer reused by the next call)."""
+        rec = self._record
+        pos, conf = skeleton.positions, skeleton.confidence
+        cols = self._columns_of(skeleton.joint_set)
+        if cols is not None:
+            pos = np.vstack([pos, np.full((1, 3), np.nan)])[cols]
+            conf = np.append(conf, 0.0)[cols]
+        j, k, n = self._j, self._k, self._s
+        rec[0] = result.timestamp
+        rec[1 : 1 + 3 * j] = pos.ravel()
+        i = 1 + 3 * j
+        rec[i : i + j] = conf
+        i += j
+        rec[i : i + k] = result.raw.values
+        rec[i + k : i + 2 * k] = result.filtered
+        i += 2 * k
+        rec[i : i + n] = result.servo
+        rec[i + n : i + 2 * n] = [STATE_CODES.get(st, 3.0) for st in result.states]
+        return rec.data.cast("B")

@@ -39,7 +39,7 @@ class FrameSender:
         self.layout = layout
         self.counts = HandoffCounts()
 
-    def send(self, record: bytes) -> bool:
+    def send(self, record: bytes | memoryview) -> bool:
         """Hand one record over; False (counted) when the view cannot take it now."""
         if self.counts.closed:
             self.counts.dropped += 1

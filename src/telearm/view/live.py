@@ -15,12 +15,10 @@ import subprocess
 import sys
 from collections.abc import Iterable, Iterator
 
-import numpy as np
-
 from telearm.errors import ExtraMissingError, TelearmError
 from telearm.pipeline import FrameResult
-from telearm.skeleton import CANONICAL, CANONICAL_JOINTS, JointSet, Skeleton
-from telearm.view.frame import ViewLayout, encode
+from telearm.skeleton import CANONICAL, Skeleton
+from telearm.view.frame import CanonicalRecords, ViewLayout
 from telearm.view.handoff import FrameSender, HandoffCounts
 from telearm.view.page import CameraOffer, PageServer
 
@@ -52,7 +50,7 @@ class LiveView:
     ) -> None:
         require_view_extra()
         self.layout = layout
-        self._columns: dict[str, np.ndarray] = {}
+        self._records = CanonicalRecords(layout)
         read_fd, write_fd = os.pipe()
         ready_r, ready_w = os.pipe()
         cmd = [sys.executable, "-m", "telearm.view.process", "--fd", str(read_fd), "--ready-fd", str(ready_w),
@@ -91,23 +89,9 @@ class LiveView:
     def counts(self) -> HandoffCounts:
         return self.sender.counts
 
-    def _canonical(self, joint_set: JointSet) -> np.ndarray:
-        cols = self._columns.get(joint_set.name)
-        if cols is None:
-            cols = np.array([joint_set.index(n) if joint_set.has(n) else -1 for n in CANONICAL_JOINTS])
-            self._columns[joint_set.name] = cols
-        return cols
-
     def publish(self, skeleton: Skeleton, result: FrameResult) -> bool:
         """Hand one frame to the view; never waits. False when the view could not take it (counted)."""
-        cols = self._canonical(skeleton.joint_set)
-        have = cols >= 0
-        pos = np.where(have[:, None], skeleton.positions[cols], np.nan)
-        conf = np.where(have, skeleton.confidence[cols], 0.0)
-        record = encode(
-            result.timestamp, pos, conf, result.raw.values, result.filtered, result.servo, result.states
-        )
-        return self.sender.send(record)
+        return self.sender.send(self._records.fill(skeleton, result))
 
     def _stop_process(self) -> None:
         try:

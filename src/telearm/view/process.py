@@ -16,7 +16,7 @@ from telearm.view.frame import ViewLayout
 from telearm.view.handoff import FrameReceiver
 
 #: How often the plots are redrawn at most (they carry the whole history; the 3D view follows every read).
-PLOT_PERIOD_S = 0.1
+PLOT_PERIOD_S = 0.2
 
 
 def serve(fd: int, ready_fd: int, layout: ViewLayout, port: int) -> None:

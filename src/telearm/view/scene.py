@@ -57,6 +57,7 @@ def make_server(port: int = 0) -> Any:
             port = s.getsockname()[1]
     server = viser.ViserServer(host="127.0.0.1", port=port, verbose=False)
     server.scene.set_up_direction("+y")
+    server.scene.configure_default_lights(cast_shadow=False)  # shadows cost a software renderer dearly
     server.initial_camera.position = (-0.45, 0.25, -2.6)
     server.initial_camera.look_at = (-0.45, -0.2, 0.0)
     server.gui.configure_theme(control_width="medium", show_share_button=False)
@@ -90,12 +91,26 @@ def _along(direction: FloatArray, axis: FloatArray) -> FloatArray:
 CYLINDER_AXIS = np.array([0.0, 0.0, 1.0])
 
 
-class OperatorDrawing:
-    """A skeleton as one cylinder per bone, its arms coloured by the robot's arm states.
+def _along_z(directions: FloatArray) -> FloatArray:
+    """Quaternions (w, x, y, z), (N, 4), turning the z axis onto each unit direction (N, 3)."""
+    c = directions[:, 2]
+    q = np.stack([1.0 + c, -directions[:, 1], directions[:, 0], np.zeros_like(c)], axis=1)  # 1 + z.d, z x d
+    opposite = c < -1.0 + 1e-9
+    q[opposite] = (0.0, 1.0, 0.0, 0.0)  # half a turn about x
+    return np.asarray(q / np.linalg.norm(q, axis=1, keepdims=True), dtype=np.float64)
 
-    Cylinders rather than viser's line segments: a node's transform and colour are small updates, while new
-    line-segment arrays are not always redrawn by the page.
-    """
+
+def _unit_cylinder(radius: float, sections: int = 12) -> tuple[FloatArray, NDArray[np.uint32]]:
+    """Vertices and faces of a cylinder of height 1 along z, centred on the origin."""
+    import trimesh  # viser's own dependency
+
+    mesh = trimesh.creation.cylinder(radius=radius, height=1.0, sections=sections)
+    return np.asarray(mesh.vertices, dtype=np.float64), np.asarray(mesh.faces, dtype=np.uint32)
+
+
+class OperatorDrawing:
+    """A skeleton as cylinders, one per bone, in one batched mesh (one update a frame however many bones),
+    its arms coloured by the robot's arm states."""
 
     def __init__(self, server: Any, layout: ViewLayout, name: str = "/operator", offset: FloatArray | None = None):
         self.server = server
@@ -104,39 +119,39 @@ class OperatorDrawing:
         self.offset = np.zeros(3) if offset is None else np.asarray(offset, dtype=np.float64)
         idx = canonical_index(layout)
         self._shoulders = [idx[j] for j in ("ShoulderLeft", "ShoulderRight") if j in idx]
-        self.handles = [
-            server.scene.add_cylinder(
-                f"{name}/bone{k}", radius=0.018, height=1.0, color=BODY_COLOUR, visible=False
-            )
-            for k in range(len(self.bones))
-        ]
-        self._colours: list[tuple[int, int, int]] = [BODY_COLOUR] * len(self.bones)
+        self._a = np.array([a for a, _, _ in self.bones], dtype=np.intp)
+        self._b = np.array([b for _, b, _ in self.bones], dtype=np.intp)
+        self._sides = [side for _, _, side in self.bones]
+        n = max(len(self.bones), 1)
+        vertices, faces = _unit_cylinder(0.018)
+        self.handle = server.scene.add_batched_meshes_simple(
+            f"{name}/bones", vertices, faces, batched_wxyzs=np.tile([1.0, 0.0, 0.0, 0.0], (n, 1)),
+            batched_positions=np.zeros((n, 3)), batched_scales=np.zeros((n, 3)),
+            batched_colors=np.tile(BODY_COLOUR, (n, 1)).astype(np.uint8), lod="off",
+        )  # fmt: skip
 
     def show(self, frame: ViewFrame, arm_states: dict[str, str]) -> None:
+        if not self.bones:
+            return
         pos = frame.positions
         ok = usable(pos, frame.confidence)
         if not self._shoulders or not all(ok[i] for i in self._shoulders):
             return  # keep the last drawing: an untracked frame has nothing new to show
         centre = np.mean(pos[self._shoulders], axis=0) - self.offset
-        for k, (a, b, side) in enumerate(self.bones):
-            h = self.handles[k]
-            if not (ok[a] and ok[b]):
-                h.visible = False
-                continue
-            pa, pb = pos[a] - centre, pos[b] - centre
-            d = pb - pa
-            length = float(np.linalg.norm(d))
-            if length < 1e-6:
-                h.visible = False
-                continue
-            h.position = (pa + pb) / 2.0
-            h.wxyz = _along(d / length, CYLINDER_AXIS)
-            h.scale = (1.0, 1.0, length)
-            h.visible = True
-            colour = STATE_COLOURS[arm_states.get(side, IDLE)] if side else BODY_COLOUR
-            if colour != self._colours[k]:
-                h.color = colour
-                self._colours[k] = colour
+        pa, pb = pos[self._a] - centre, pos[self._b] - centre
+        d = pb - pa
+        length = np.linalg.norm(d, axis=1)
+        drawn = ok[self._a] & ok[self._b] & (length > 1e-6)
+        unit = np.where(drawn[:, None], d / np.where(length > 1e-6, length, 1.0)[:, None], [0.0, 0.0, 1.0])
+        scales = np.where(drawn[:, None], np.stack([np.ones_like(length), np.ones_like(length), length], 1), 0.0)
+        colours = np.array(
+            [STATE_COLOURS[arm_states.get(side, IDLE)] if side else BODY_COLOUR for side in self._sides], np.uint8
+        )
+        with self.server.atomic():
+            self.handle.batched_positions = np.where(drawn[:, None], (pa + pb) / 2.0, 0.0)
+            self.handle.batched_wxyzs = _along_z(unit)
+            self.handle.batched_scales = scales
+            self.handle.batched_colors = colours
 
 
 class RobotDrawing:
