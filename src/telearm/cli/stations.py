@@ -192,10 +192,12 @@ def _tracker(args: argparse.Namespace) -> Any:
 
 def cmd_operator(args: argparse.Namespace) -> int:
     from telearm.cli.video import operator_video
+    from telearm.cli.view import operator_view, reported_servos
     from telearm.errors import LinkError
     from telearm.net.operator_station import OperatorStation
     from telearm.net.operator_status import OperatorStatus
     from telearm.net.transport import open_session
+    from telearm.view.live import ViewTap
 
     tracker = _tracker(args)
     frames = _frames(args)
@@ -210,15 +212,24 @@ def cmd_operator(args: argparse.Namespace) -> int:
                 f"no robot {args.name!r} heard within {args.wait_robot} s (check --connect, the keys, the robot)"
             )
         status = OperatorStatus(station.figures, args.quiet)
-        with _trace_file(args.trace) as trace, _stop_on_signals() as stop, operator_video(args, session, log):
+        with (
+            _trace_file(args.trace) as trace,
+            _stop_on_signals() as stop,
+            operator_video(args, session, log) as video,
+            operator_view(args, video) as view,
+        ):
+            tap = ViewTap(None)
 
             def on_frame(frame: Any, summary: Any) -> None:
                 if trace is not None and frame is not None:
                     rec = {"seq": frame.seq, "sent_ns": frame.sent_ns, "arrival_ns": station.last_arrival_ns}
                     trace.write(json.dumps(rec) + "\n")
+                if view is not None and tap.last is not None:  # the skeleton, the robot as it last reported
+                    servo, states = reported_servos(station.figures.robot, view.layout.servo_ids)
+                    view.publish_values(tap.last, tap.last.timestamp, servo, states)
                 status(frame, summary)
 
-            summary = station.run(frames, on_frame, stop)
+            summary = station.run(tap.frames(frames), on_frame, stop)
         status.end()
         time.sleep(0.2)  # the robot's last states
         fig = station.figures
@@ -264,6 +275,7 @@ def register(sub: Any) -> None:
         add_pose_options,
         positive_baud,
     )
+    from telearm.cli.view import add_operator_view_options
 
     p = sub.add_parser("keys", help="make a CA and the two stations' certificates for the network stations")
     p.add_argument("--out", default=DEFAULT_KEYS, help="folder to write (default: %(default)s)")
@@ -300,4 +312,5 @@ def register(sub: Any) -> None:
     p.add_argument("--wait-robot", type=float, default=10.0, help="seconds to wait for the robot to be heard")
     add_filter_options(p)
     video.add_operator_options(p)
+    add_operator_view_options(p)
     p.set_defaults(func=cmd_operator)

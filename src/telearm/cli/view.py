@@ -9,8 +9,10 @@ import threading
 from collections.abc import Iterator
 from typing import Any
 
+import numpy as np
+
 from telearm.cli.options import DEFAULT_ROBOT, robot_path
-from telearm.pipeline import Pipeline
+from telearm.pipeline import IDLE, Pipeline
 
 
 def add_view_options(p: argparse.ArgumentParser) -> None:
@@ -38,6 +40,52 @@ def pipeline_view(args: argparse.Namespace, pipe: Pipeline, title: str) -> Itera
         if view is not None and view.counts.dropped:
             c = view.counts
             print(f"telearm: the view missed {c.dropped} of {c.sent + c.dropped} frames (the view was behind)")
+
+
+def add_operator_view_options(p: argparse.ArgumentParser) -> None:
+    """``--view`` for the operator station: its skeleton and the robot as the robot station reports it."""
+    add_view_options(p)
+    p.add_argument("--view-robot", default=DEFAULT_ROBOT, help="robot file to draw (default: %(default)s)")
+
+
+def reported_servos(state: Any, servo_ids: tuple[int, ...]) -> tuple[np.ndarray, tuple[str, ...]]:
+    """The servo angles and states a robot station reported (``RobotState``), in ``servo_ids``' order:
+    NaN and idle for servos it did not report."""
+    servo = np.full(len(servo_ids), np.nan)
+    states = [IDLE] * len(servo_ids)
+    if state is not None:
+        at = {int(i): k for k, i in enumerate(servo_ids)}
+        for i, target, st in zip(state.servo_ids, state.targets, state.servo_states, strict=False):
+            k = at.get(int(i))
+            if k is not None:
+                servo[k] = float(target)
+                states[k] = st
+    return servo, tuple(states)
+
+
+@contextlib.contextmanager
+def operator_view(args: argparse.Namespace, video: Any) -> Iterator[Any]:
+    """The operator station's live view when ``--view`` was given (else None), with the robot's camera
+    from ``video`` (a VideoReceiver, or None) in its page."""
+    if not getattr(args, "view", False):
+        yield None
+        return
+    from telearm.kinematics import load_robot_model
+    from telearm.skeleton import CANONICAL
+    from telearm.view.frame import ViewLayout
+    from telearm.view.live import optional_view
+
+    path = robot_path(args.view_robot)
+    model = load_robot_model(path)
+    assert model.robot is not None
+    layout = ViewLayout(CANONICAL.name, (), tuple(int(s.id) for s in model.robot.servos), str(path))
+    camera = None
+    if video is not None:
+        from telearm.video.page_camera import PageCamera
+
+        camera = PageCamera(video)
+    with optional_view(True, layout, port=args.view_port, camera=camera, title="operator") as view:
+        yield view
 
 
 def cmd_view(args: argparse.Namespace) -> int:

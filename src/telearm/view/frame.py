@@ -170,7 +170,21 @@ class CanonicalRecords:
         return self._columns[joint_set.name]
 
     def fill(self, skeleton: Skeleton, result: FrameResult) -> memoryview:
-        """The record of one frame (a view of a buffer reused by the next call)."""
+        """The record of one frame of the pipeline (a view of a buffer reused by the next call)."""
+        return self.fill_values(
+            skeleton, result.timestamp, result.raw.values, result.filtered, result.servo, result.states
+        )
+
+    def fill_values(
+        self,
+        skeleton: Skeleton,
+        t: float,
+        raw: FloatArray,
+        filtered: FloatArray,
+        servo: FloatArray,
+        states: tuple[str, ...],
+    ) -> memoryview:
+        """The record of one frame from its parts (the operator station has no pipeline of its own)."""
         rec = self._record
         pos, conf = skeleton.positions, skeleton.confidence
         cols = self._columns_of(skeleton.joint_set)
@@ -178,14 +192,14 @@ class CanonicalRecords:
             pos = np.vstack([pos, np.full((1, 3), np.nan)])[cols]
             conf = np.append(conf, 0.0)[cols]
         j, k, n = self._j, self._k, self._s
-        rec[0] = result.timestamp
+        rec[0] = t
         rec[1 : 1 + 3 * j] = pos.ravel()
         i = 1 + 3 * j
         rec[i : i + j] = conf
         i += j
-        rec[i : i + k] = result.raw.values
-        rec[i + k : i + 2 * k] = result.filtered
+        rec[i : i + k] = raw
+        rec[i + k : i + 2 * k] = filtered
         i += 2 * k
-        rec[i : i + n] = result.servo
-        rec[i + n : i + 2 * n] = [STATE_CODES.get(st, 3.0) for st in result.states]
+        rec[i : i + n] = servo
+        rec[i + n : i + 2 * n] = [STATE_CODES.get(st, 3.0) for st in states]
         return rec.data.cast("B")

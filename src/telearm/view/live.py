@@ -15,6 +15,8 @@ import subprocess
 import sys
 from collections.abc import Iterable, Iterator
 
+import numpy as np
+
 from telearm.errors import ExtraMissingError, TelearmError
 from telearm.pipeline import FrameResult
 from telearm.skeleton import CANONICAL, Skeleton
@@ -92,6 +94,12 @@ class LiveView:
     def publish(self, skeleton: Skeleton, result: FrameResult) -> bool:
         """Hand one frame to the view; never waits. False when the view could not take it (counted)."""
         return self.sender.send(self._records.fill(skeleton, result))
+
+    def publish_values(self, skeleton: Skeleton, t: float, servo: np.ndarray, states: tuple[str, ...]) -> bool:
+        """``publish`` for a layout without channels (the operator station: a skeleton and the servo angles
+        the robot reports)."""
+        empty = np.zeros(0)
+        return self.sender.send(self._records.fill_values(skeleton, t, empty, empty, servo, states))
 
     def _stop_process(self) -> None:
         try:
