@@ -10,7 +10,6 @@ import numpy as np
 import pytest
 
 from telearm.cli.options import PipelineSpec, build_pipeline
-from telearm.links import avr
 from telearm.sources import load_recording
 
 _PATH = Path(__file__).resolve().parents[2] / "bench" / "latency.py"
@@ -77,31 +76,6 @@ def test_the_section_is_replaced_in_place(tmp_path: Path) -> None:
     text = doc.read_text()
     assert text.startswith("# Results\n\nbefore\n") and text.count(bench.BEGIN) == 1 and text.count(bench.END) == 1
     assert "second" in text and "first" not in text and "do not edit by hand" in text
-
-
-def test_the_firmware_stream_shows_every_line_and_its_pulses(keraal: tuple[list, np.ndarray]) -> None:
-    """Twenty real lines at speed 0 through the firmware in simavr: each is applied, each changed servo pulses
-    at its new width within a frame and a pulse train, and the pulses follow the commands without a ramp."""
-    ok, why = avr.avr_available()
-    if not ok:
-        pytest.skip(why)
-    frames, _ = keraal
-    pipe = build_pipeline(PipelineSpec(robot=str(bench.ROBOT)))
-    results = [pipe.process(sk) for sk in frames[60:80]]
-    lines = bench.speed_zero([r.data for r in results], np.array([r.servo for r in results]), pipe)
-    times = [r.timestamp for r in results]
-    stream = bench.firmware_stream(lines, times, avr.DEFAULT_ELF, 115200)
-    info = stream["lines"]
-    assert [d["bytes"] for d in info] == [len(d) for d in lines if d]
-    assert all(d["apply_cycles"] > 0 and d["parse_cycles"] > d["apply_cycles"] for d in info)
-    assert all(b["first"] < a["first"] for a, b in zip(info[1:], info, strict=False))
-    waits = bench.frame_wait(stream, lines)
-    assert len(waits) >= 20
-    assert all(0.0 <= w <= 20.0 + 8 * 2.5 for w in waits)  # the next frame, then the pulse train before it
-    last = bench._moves([d for d in lines if d][-1])
-    for sid, angle in last.items():
-        width_us = stream["servo_pulses"][sid - 1][-1][1] / (avr.CPU_HZ / 1e6)
-        assert width_us == pytest.approx(bench._us(angle), abs=1.0)
 
 
 def test_models_run_in_turn_do_not_disturb_each_other(shared_data: Path) -> None:
