@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -153,3 +154,70 @@ def test_rejects_bad_parameters() -> None:
         OneEuroFilter(min_cutoff=0.0)
     with pytest.raises(ValueError):
         OneEuroFilter(beta=-1.0)
+
+
+def test_defaults_are_the_reference_implementations() -> None:
+    """min_cutoff 1 Hz, beta 0, d_cutoff 1 Hz (PyPI OneEuroFilter's and the paper's), freq 30 Hz (Kinect)."""
+    f = OneEuroFilter()
+    assert (f.min_cutoff, f.beta, f.d_cutoff, f.freq) == (1.0, 0.0, 1.0, 30.0)
+
+
+def test_each_bad_parameter_is_refused_by_name_and_the_bounds_are_exact() -> None:
+    for bad in ({"min_cutoff": 0.0}, {"d_cutoff": 0.0}, {"freq": 0.0}, {"min_cutoff": -1.0, "freq": 5.0}):
+        with pytest.raises(ValueError, match=r"^min_cutoff, d_cutoff and freq must be > 0$"):
+            OneEuroFilter(**bad)
+    with pytest.raises(ValueError, match=r"^beta must be >= 0$"):
+        OneEuroFilter(beta=-0.01)
+    # Small positive values are legal (the bounds are "> 0" and ">= 0", not ">= 1").
+    f = OneEuroFilter(min_cutoff=0.5, beta=0.0, d_cutoff=0.5, freq=0.5)
+    assert (f.min_cutoff, f.d_cutoff, f.freq) == (0.5, 0.5, 0.5)
+
+
+def _scalar_one_euro(
+    samples: list[tuple[float, float]], mc: float, beta: float, dc: float, freq: float
+) -> list[float]:
+    """The module docstring's equations for one channel, written out plainly: a step of zero length reuses the
+    channel's last rate (``freq`` before it has one)."""
+    out: list[float] = []
+    xh = dxh = t_prev = 0.0
+    rate = freq
+    for i, (t, x) in enumerate(samples):
+        if i == 0:
+            xh, dxh, t_prev = x, 0.0, t
+        else:
+            if t > t_prev:
+                rate = 1.0 / (t - t_prev)
+            a_d = 1.0 / (1.0 + rate / (2 * math.pi * dc))
+            dxh = a_d * (x - xh) * rate + (1 - a_d) * dxh
+            fc = mc + beta * abs(dxh)
+            a = 1.0 / (1.0 + rate / (2 * math.pi * fc))
+            xh = a * x + (1 - a) * xh
+            t_prev = t
+        out.append(xh)
+    return out
+
+
+def test_a_repeated_timestamp_takes_the_sample_in_at_the_channels_last_rate() -> None:
+    """Both channels at 0 and 0 again (no rate yet: ``freq``), then 0.1; channel 0 alone at 0.3 (the masked
+    path), both at 0.3 (dt 0 on channel 0 only, so its rate is the one the masked step stored), both at 0.35
+    twice, channel 0 alone at 0.5 twice (dt 0 on the masked path), both at 0.6."""
+    times = [0.0, 0.0, 0.1, 0.3, 0.3, 0.35, 0.35, 0.5, 0.5, 0.6]
+    x0 = [1.0, 3.0, 2.0, 6.0, 4.0, 9.0, 5.0, 7.0, 2.0, 3.0]
+    x1 = [-2.0, -1.0, 0.5, np.nan, 3.0, -4.0, 2.0, np.nan, np.nan, 1.0]
+    params = {"min_cutoff": 0.7, "beta": 0.3, "d_cutoff": 2.5, "freq": 12.0}
+    f = OneEuroFilter(**params)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no division by a zero dt, even one thrown away
+        rows = [
+            f.step(t, np.array([a, b]), np.isfinite([a, b]).astype(float))
+            for t, a, b in zip(times, x0, x1, strict=True)
+        ]
+    got = np.array(rows)
+    p = (params["min_cutoff"], params["beta"], params["d_cutoff"], params["freq"])
+    want0 = _scalar_one_euro(list(zip(times, x0, strict=True)), *p)
+    kept1 = [(t, b) for t, b in zip(times, x1, strict=True) if np.isfinite(b)]
+    want1 = _scalar_one_euro(kept1, *p)
+    assert np.allclose(got[:, 0], want0, rtol=0, atol=1e-12)
+    missing = ~np.isfinite(x1)
+    assert np.allclose(got[~missing, 1], want1, rtol=0, atol=1e-12)
+    assert got[3, 1] == got[2, 1] and got[7, 1] == got[8, 1] == got[6, 1]

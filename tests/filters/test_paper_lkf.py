@@ -95,10 +95,20 @@ def test_smooths_noise_on_a_constant() -> None:
     assert np.std(out[100:]) < 0.5 * np.std(noisy[100:])
 
 
-def test_validates() -> None:
-    with pytest.raises(ValueError):
-        PaperLKF(Err=0)
-    with pytest.raises(ValueError):
+def test_validates_with_messages_that_name_the_parameter() -> None:
+    for bad in ({"Err": 0.0}, {"ExpM": -0.1}):
+        with pytest.raises(ValueError, match=r"^ExpM must be >= 0 and Err > 0$"):
+            PaperLKF(**bad)
+    with pytest.raises(ValueError, match=r"^window must be at least 1$"):
         PaperLKF(window=0)
-    with pytest.raises(ValueError):
+    with pytest.raises(
+        ValueError, match=r"^output must be 'predicted' \(Section 7\) or 'blend' \(Section 5's R\)$"
+    ):
         PaperLKF(output="servo")
+    assert PaperLKF(ExpM=0.0, window=1).W == 1.0  # the bounds are ">= 0" and ">= 1"
+
+
+def test_defaults_are_the_documented_calibration() -> None:
+    """docs/paper.md, "Evaluation readings": ExpM 4.0, Err 0.25, window 80; minDetect 27.5 (the paper's 25-30)."""
+    f = PaperLKF()
+    assert (f.minDetect, f.ExpM, f.Err, f.window, f.output) == (27.5, 4.0, 0.25, 80, "predicted")

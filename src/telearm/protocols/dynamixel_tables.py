@@ -8,6 +8,7 @@ apart from the protocol logic so adding a model is adding a row.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TypedDict
 
 
 @dataclass(frozen=True)
@@ -56,39 +57,55 @@ P1_ERROR_BITS = {
 P2_HARDWARE_ERROR_BITS = {0: "VOLTAGE", 2: "OVERHEAT", 3: "ENCODER", 4: "SHOCK", 5: "OVERLOAD"}
 
 
-def _protocol1(name: str, units: int, range_deg: float, rpm: float) -> DynamixelModel:
-    """AX and MX with 1.0 firmware: Torque Enable 24, Goal Position 30, Moving Speed 32 (1..1023),
-    Present Position 36, each 2 bytes but the first."""
-    return DynamixelModel(
-        name,
-        1,
-        units,
-        range_deg,
-        rpm,
-        1023,
-        Register(24, 1),
-        Register(30, 2),
-        Register(32, 2),
-        Register(36, 2),
-        None,
-    )
+class _Layout(TypedDict):
+    """The part of a model its protocol generation fixes: the registers and the speed register's range."""
+
+    protocol: int
+    max_speed_units: int
+    torque_enable: Register
+    goal_position: Register
+    speed: Register
+    present_position: Register
+    hardware_error: Register | None
 
 
-def _protocol2(name: str) -> DynamixelModel:
-    """X series on 2.0: 0..4095 over 360 deg; Torque Enable 64, Hardware Error Status 70, Profile Velocity
-    112 (0.229 rpm a unit, up to 32767), Goal Position 116, Present Position 132."""
-    return DynamixelModel(
-        name, 2, 4096, 360.0, 0.229, 32767, Register(64, 1), Register(116, 4), Register(112, 4), Register(132, 4),
-        Register(70, 1),
-    )  # fmt: skip
-
+# Written as data, not built by functions at import time: the rows are checked value by value against the
+# e-Manual by tests/protocols/test_dynamixel.py.
+#: AX and MX with 1.0 firmware: Torque Enable 24, Goal Position 30, Moving Speed 32 (1..1023), Present
+#: Position 36, each 2 bytes but the first.
+_PROTOCOL1: _Layout = {
+    "protocol": 1,
+    "max_speed_units": 1023,
+    "torque_enable": Register(24, 1),
+    "goal_position": Register(30, 2),
+    "speed": Register(32, 2),
+    "present_position": Register(36, 2),
+    "hardware_error": None,
+}
+#: X series on 2.0: 0..4095 over 360 deg; Torque Enable 64, Hardware Error Status 70, Profile Velocity 112
+#: (0.229 rpm a unit, up to 32767), Goal Position 116, Present Position 132.
+_PROTOCOL2: _Layout = {
+    "protocol": 2,
+    "max_speed_units": 32767,
+    "torque_enable": Register(64, 1),
+    "goal_position": Register(116, 4),
+    "speed": Register(112, 4),
+    "present_position": Register(132, 4),
+    "hardware_error": Register(70, 1),
+}
 
 MODELS: dict[str, DynamixelModel] = {
-    "AX-12A": _protocol1("AX-12A", 1024, 300.0, 0.111),  # 0..1023 over 0..300 deg
-    "MX-28": _protocol1("MX-28", 4096, 360.0, 0.114),  # with Protocol 1.0 firmware, as on Poppy's arms
-    "MX-64": _protocol1("MX-64", 4096, 360.0, 0.114),
-    "XL430-W250": _protocol2("XL430-W250"),
-    "XM430-W350": _protocol2("XM430-W350"),
+    # 0..1023 over 0..300 deg
+    "AX-12A": DynamixelModel("AX-12A", position_units=1024, range_deg=300.0, speed_unit_rpm=0.111, **_PROTOCOL1),
+    # with Protocol 1.0 firmware, as on Poppy's arms
+    "MX-28": DynamixelModel("MX-28", position_units=4096, range_deg=360.0, speed_unit_rpm=0.114, **_PROTOCOL1),
+    "MX-64": DynamixelModel("MX-64", position_units=4096, range_deg=360.0, speed_unit_rpm=0.114, **_PROTOCOL1),
+    "XL430-W250": DynamixelModel(
+        "XL430-W250", position_units=4096, range_deg=360.0, speed_unit_rpm=0.229, **_PROTOCOL2
+    ),
+    "XM430-W350": DynamixelModel(
+        "XM430-W350", position_units=4096, range_deg=360.0, speed_unit_rpm=0.229, **_PROTOCOL2
+    ),
 }
 
 #: The model a robot file gets when it names only the protocol.
