@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
@@ -169,3 +171,150 @@ def test_steady_path_with_inferred_joints_matches_the_full_path() -> None:
         slow._core._steady = False  # force the general branch every frame
         ref.append(slow.step(sk).positions)
     np.testing.assert_allclose(fast.positions, np.array(ref), rtol=0, atol=1e-12)
+
+
+def _reference_holt(
+    t: np.ndarray, x: np.ndarray, conf: np.ndarray, s: float, c: float, p: float, j: float, m: float
+) -> np.ndarray:
+    """The module docstring's equations for HoltFilter, written out per channel and per frame in floats: the
+    trend per second times the step (the step kept from the last frame that moved the clock forward, 1/30 s
+    before any), n counted per channel and reset by an untracked sample, radii doubled when inferred, the last
+    output held over untracked samples (NaN before the first)."""
+    n_t, k = x.shape
+    out = np.full((n_t, k), np.nan)
+    dt, t_last = 1.0 / 30.0, None
+    state = [{"n": 0, "x": 0.0, "f": 0.0, "b": 0.0} for _ in range(k)]
+    for i in range(n_t):
+        if t_last is not None and t[i] > t_last:
+            dt = t[i] - t_last
+        t_last = t[i] if t_last is None else max(t_last, t[i])
+        for ch in range(k):
+            st, xi, ci = state[ch], float(x[i, ch]), float(conf[i, ch])
+            if not (ci > 0 and np.isfinite(xi)):
+                st["n"] = 0
+                out[i, ch] = out[i - 1, ch] if i else np.nan
+                continue
+            scale = 2.0 if ci < 1.0 else 1.0
+            jr, mr = j * scale, m * scale
+            f_prev, b_prev = st["f"], st["b"]
+            if st["n"] == 0:
+                f, b = xi, 0.0
+            else:
+                if st["n"] == 1:
+                    f = (xi + st["x"]) / 2.0
+                else:
+                    d = abs(xi - f_prev)
+                    xj = xi * d / jr + f_prev * (1.0 - d / jr) if d <= jr else xi
+                    f = (1.0 - s) * xj + s * (f_prev + b_prev * dt)
+                b = c * (f - f_prev) / dt + (1.0 - c) * b_prev
+            pred = f + p * dt * b
+            if abs(pred - xi) > mr:
+                pred = xi + (pred - xi) * mr / abs(pred - xi)
+            st.update(n=min(st["n"] + 1, 2), x=xi, f=f, b=b)
+            out[i, ch] = pred
+    return out
+
+
+@pytest.mark.parametrize(
+    "params",
+    [
+        {
+            "smoothing": 0.5,
+            "correction": 0.5,
+            "prediction": 0.5,
+            "jitter_radius": 2.0,
+            "max_deviation_radius": 1.5,
+        },
+        {
+            "smoothing": 0.7,
+            "correction": 0.3,
+            "prediction": 1.0,
+            "jitter_radius": 0.5,
+            "max_deviation_radius": 4.0,
+        },
+        {
+            "smoothing": 0.2,
+            "correction": 0.9,
+            "prediction": 0.0,
+            "jitter_radius": 5.0,
+            "max_deviation_radius": 0.8,
+        },
+    ],
+)
+def test_every_frame_equals_the_plain_reference(params: dict[str, float]) -> None:
+    """Three channels, variable dt with a repeated and a backward timestamp, inferred samples (0.5) and
+    untracked ones (restarts, some of them long): every output as the docstring's equations give it, through
+    the general and the steady paths."""
+    rng = np.random.default_rng(21)
+    n_t = 150
+    t = np.cumsum(rng.uniform(0.02, 0.05, n_t))
+    t[60] = t[59]
+    t[61] = t[59] - 0.01
+    x = 20.0 * np.sin(t[:, None] * np.array([1.0, 2.3, 0.7])) + rng.normal(0.0, 1.0, (n_t, 3))
+    conf = np.ones((n_t, 3))
+    conf[rng.random((n_t, 3)) < 0.15] = 0.5
+    lost = rng.random((n_t, 3)) < 0.05
+    lost[:6, 2] = True
+    lost[100:110, 1] = True
+    conf[lost] = 0.0
+    x[lost[:, 0], 0] = np.nan
+    f = HoltFilter(**params)
+    got = np.array([f.step(float(t[i]), x[i], conf[i]) for i in range(n_t)])
+    want = _reference_holt(t, x, conf, params["smoothing"], params["correction"], params["prediction"],
+                           params["jitter_radius"], params["max_deviation_radius"])  # fmt: skip
+    assert np.array_equal(np.isnan(got), np.isnan(want))
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-9, equal_nan=True)
+
+
+def test_parameter_bounds_and_messages() -> None:
+    for bad in ({"smoothing": 1.01}, {"smoothing": -0.01}, {"correction": 1.5}, {"correction": -0.5}):
+        with pytest.raises(ValueError, match=r"^smoothing and correction must be in \[0, 1\]$"):
+            HoltFilter(**bad)
+    for bad in ({"prediction": -1.0}, {"jitter_radius": -0.1}, {"max_deviation_radius": -2.0}):
+        with pytest.raises(ValueError, match=r"^prediction and the radii must be >= 0$"):
+            HoltFilter(**bad)
+    edge = HoltParams(0.0, 1.0, 0.0, 0.0, 0.0)  # every bound itself is legal
+    assert (edge.smoothing, edge.correction) == (0.0, 1.0)
+    with pytest.raises(ValueError, match=r"^unknown Holt preset 'extreme'; known: default, some, moderate, heavy"):
+        HoltFilter(preset="extreme")
+    with pytest.raises(ValueError, match=r"^lever_arm must be > 0 metres$"):
+        HoltFilter(lever_arm=0.0)
+
+
+def test_angle_radii_are_the_presets_metres_at_the_lever_arm() -> None:
+    """Default lever arm 0.30 m: the default preset's 0.05 m jitter and 0.04 m deviation radii in degrees, its
+    other parameters as published; explicit radii are degrees as given; the 0.1 mm floor scales the same way."""
+    f = HoltFilter()
+    got = (f.params.smoothing, f.params.correction, f.params.prediction)
+    assert got == (0.5, 0.5, 0.5)
+    assert f.params.jitter_radius == pytest.approx(math.degrees(0.05 / 0.30), rel=1e-12)
+    assert f.params.max_deviation_radius == pytest.approx(math.degrees(0.04 / 0.30), rel=1e-12)
+    g = HoltFilter("moderate", jitter_radius=3.0, max_deviation_radius=7.0, smoothing=0.9)
+    assert g.params == HoltParams(0.9, 0.1, 0.5, 3.0, 7.0)
+    floor = HoltFilter(jitter_radius=0.0, max_deviation_radius=100.0, smoothing=0.0, prediction=0.0)
+    assert floor._core.jitter == pytest.approx(math.degrees(0.0001 / 0.30))
+
+
+def test_position_smoother_along_one_axis_equals_the_angle_front_end_at_any_rate() -> None:
+    """A joint moving along y only, at a varying frame rate, through the joint smoother with no arguments (the
+    default preset, metres): exactly the angle front end given the same numbers, on that coordinate; the
+    sequence keeps its timestamps, confidences and source."""
+    rng = np.random.default_rng(5)
+    n_t = 60
+    t = np.cumsum(rng.uniform(0.02, 0.06, n_t))
+    y = 0.2 + np.cumsum(rng.normal(0.0, 0.03, n_t))
+    pos = np.zeros((n_t, len(KINECT_V1), 3)) + np.array([0.1, 0.0, 2.0])
+    pos[:, 0, 1] = y
+    seq = SkeletonSequence(t, pos, np.ones((n_t, len(KINECT_V1))), KINECT_V1, "one-axis")
+    sm = HoltJointSmoother()
+    assert sm.params == PRESETS["default"]
+    out = sm.run(seq)
+    assert out.source == "one-axis" and np.array_equal(out.timestamps, t)
+    assert np.array_equal(out.confidence, seq.confidence)
+    f = HoltFilter(jitter_radius=0.05, max_deviation_radius=0.04)
+    via_angles = np.array([f.step(float(t[i]), y[i : i + 1], np.ones(1))[0] for i in range(n_t)])
+    assert np.allclose(out.positions[:, 0, 1], via_angles, rtol=0, atol=1e-12)
+    assert np.array_equal(out.positions[:, 0, [0, 2]], pos[:, 0, [0, 2]])
+    stepped = HoltJointSmoother()
+    first = stepped.step(seq[0])
+    assert first.timestamp == t[0]

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 import pytest
+from reference_kalman import reference_run
 
 from telearm.filters.kalman import KalmanFilter, transition
 
@@ -195,3 +198,86 @@ def test_bad_parameters() -> None:
         KalmanFilter(model="cj")
     with pytest.raises(ValueError):
         KalmanFilter(gate_mode="clip")
+
+
+def _hard_stream(seed: int = 11) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Three channels over 160 frames: variable dt with a repeated and a backward timestamp, confidences of 1
+    and 0.5, missing samples, single spikes, a lasting 45-degree jump on channel 0 (frames 90-119) that a gate
+    first rejects and then must accept, and channel 2 starting only after that (so a restart happens while a
+    channel is still unseen)."""
+    rng = np.random.default_rng(seed)
+    t = np.cumsum(rng.uniform(0.02, 0.05, 160))
+    t[70] = t[69]
+    t[71] = t[69] - 0.01
+    v = 20.0 * np.sin(t[:, None] * np.array([1.0, 1.7, 0.6])) + rng.normal(0.0, 1.0, (160, 3))
+    v[90:120, 0] += 45.0
+    v[[40, 41, 130], 1] += 30.0
+    c = rng.choice([1.0, 0.5], (160, 3), p=[0.75, 0.25])
+    lost = rng.random((160, 3)) < 0.08
+    lost[:105, 2] = True
+    lost[100, 0] = True
+    v[lost] = np.nan
+    c[lost] = 0.0
+    return t, v, c
+
+
+KALMAN_CASES: list[tuple[dict[str, Any], set[str]]] = [
+    ({}, set()),
+    ({"model": "ca", "q": 800.0, "r": 2.0, "lead": 0.05, "p0_rate": 50.0, "p0_accel": 400.0}, set()),
+    ({"q": 300.0, "r": 1.5, "gate": 2.5, "gate_reset": 3}, {"rejected", "restart"}),
+    ({"q": 300.0, "r": 1.5, "gate": 2.0, "gate_mode": "inflate", "lead": -0.02}, {"inflated"}),
+    ({"model": "ca", "q": 900.0, "r": 0.3, "adapt_window": 12, "r_min": 0.8, "gate": 3.0, "gate_reset": 2},
+     {"adapted", "rejected", "restart"}),
+    ({"q": 200.0, "r": 0.05, "adapt_window": 25}, {"adapted"}),
+    ({"q": 50.0, "lead": 1.0}, set()),
+]  # fmt: skip
+
+
+@pytest.mark.parametrize(("params", "paths"), KALMAN_CASES, ids=[str(i) for i in range(len(KALMAN_CASES))])
+def test_every_frame_equals_the_plain_reference(params: dict[str, Any], paths: set[str]) -> None:
+    """The whole output, and the adapted r, against tests/filters/reference_kalman.py (the docstring's
+    equations, one channel at a time), on a stream that takes every path the parameters switch on."""
+    t, v, c = _hard_stream()
+    want, counts = reference_run(t, v, c, **params)
+    assert paths <= {p for p, n in counts.items() if n > 0}, counts
+    f = KalmanFilter(**params)
+    got = np.array([f.step(float(t[i]), v[i], c[i]) for i in range(len(t))])
+    assert np.array_equal(np.isnan(got), np.isnan(want))
+    assert np.allclose(got, want, rtol=1e-9, atol=1e-9, equal_nan=True)
+
+
+def test_defaults_are_the_documented_starting_points() -> None:
+    f = KalmanFilter()
+    got = (f.model, f.q, f.r, f.gate, f.gate_mode, f.gate_reset, f.adapt_window, f.r_min, f.lead, f.p0_rate,
+           f.p0_accel)  # fmt: skip
+    assert got == ("cv", 5000.0, 4.0, None, "reject", 5, 0, 1e-3, 0.0, 1.0e4, 1.0e6)
+
+
+def test_each_bad_parameter_is_refused_with_its_bound() -> None:
+    cases: list[tuple[dict[str, Any], str]] = [
+        ({"model": "cj"}, r"^model must be one of \('cv', 'ca'\), got 'cj'$"),
+        ({"q": -1.0}, r"^q must be >= 0 and r > 0$"),
+        ({"r": 0.0}, r"^q must be >= 0 and r > 0$"),
+        ({"gate": 0.0}, r"^gate must be > 0 \(standard deviations\) or None$"),
+        ({"gate_mode": "clip"}, r"^gate_mode must be 'reject' or 'inflate'$"),
+        ({"adapt_window": -1}, r"^adapt_window must be >= 0 and gate_reset >= 1$"),
+        ({"gate_reset": 0}, r"^adapt_window must be >= 0 and gate_reset >= 1$"),
+    ]
+    for params, message in cases:
+        with pytest.raises(ValueError, match=message):
+            KalmanFilter(**params)
+    with pytest.raises(ValueError, match=r"^model must be one of \('cv', 'ca'\), got 'cj'$"):
+        transition("cj", 0.1, 1.0)
+    f = KalmanFilter(q=0.0, r=0.1, gate=0.5, gate_reset=1)  # the bounds themselves are legal
+    assert (f.q, f.gate, f.gate_reset) == (0.0, 0.5, 1)
+
+
+def test_a_first_step_of_exactly_one_second_is_predicted() -> None:
+    """The transition is cached by step length: the first step, whatever its length, must fill it."""
+    t = np.array([0.0, 1.0, 2.0, 2.5])
+    v = np.array([[0.0], [10.0], [20.0], [25.0]])
+    c = np.ones((4, 1))
+    want, _ = reference_run(t, v, c, q=10.0, r=1.0)
+    f = KalmanFilter(q=10.0, r=1.0)
+    got = np.array([f.step(float(t[i]), v[i], c[i]) for i in range(4)])
+    assert np.allclose(got, want, rtol=1e-12, atol=1e-12)
