@@ -21,7 +21,7 @@ Safety, per servo, owned here and nowhere else:
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -218,16 +218,33 @@ class Pipeline:
     def run_batch(self, seq: SkeletonSequence) -> BatchResult:
         """The same computation as ``process`` frame by frame, vectorised where the stages allow."""
         self.reset()
+        return self._run_chunk(seq, fresh=True)
+
+    def run_chunks(self, chunks: Iterable[SkeletonSequence]) -> Iterator[BatchResult]:
+        """A recording given as consecutive chunks, one result per chunk: the same numbers and bytes as
+        ``run_batch`` on the whole, while memory follows the chunk, not the recording. The safety counters
+        accumulate over the chunks. Every stage must be causal (an offline smoother needs the whole)."""
+        if not self.causal:
+            raise ValueError("an offline smoother needs the whole recording: use run_batch, not chunks")
+        self.reset()
+        fresh = True
+        for seq in chunks:
+            yield self._run_chunk(seq, fresh=fresh)
+            fresh = False
+
+    def _run_chunk(self, seq: SkeletonSequence, *, fresh: bool) -> BatchResult:
+        """``run_batch``'s body on frames that follow the last call's (``fresh=False``) or start afresh."""
         js = self.joint_smoother
         zeros = np.zeros(len(seq), dtype=np.int64)
         if self.vectorizer.stateful:  # as in process: the vectorizer sees the joint stage's output, once
-            raw = self.vectorizer.sequence(seq if js is None else js.run(seq))
+            raw = self.vectorizer.sequence(seq if js is None else js.run(seq, fresh=fresh), fresh=fresh)
             events = self.vectorizer.events_per_frame()
-            filtered = self.filter.run(raw)
+            filtered = self.filter.run(raw, fresh=fresh)
         else:
             raw = self.vectorizer.sequence(seq)
             events = {}
-            filtered = self.filter.run(raw if js is None else self.vectorizer.sequence(js.run(seq)))
+            smooth = raw if js is None else self.vectorizer.sequence(js.run(seq, fresh=fresh))
+            filtered = self.filter.run(smooth, fresh=fresh)
         rejected, unreachable = events.get("rejected", zeros), events.get("unreachable", zeros)
         self.safety.counters.rejected += int(rejected.sum())
         self.safety.counters.unreachable += int(unreachable.sum())

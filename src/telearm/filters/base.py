@@ -42,9 +42,11 @@ class Filter(ABC):
     def step(self, t: float, values: FloatArray, confidence: FloatArray) -> FloatArray:
         """Take one sample of K channels at time ``t`` seconds; return the K filtered values."""
 
-    def run(self, seq: AngleSequence) -> AngleSequence:
-        """Filter a whole sequence from a fresh state (the filter is reset first)."""
-        self.reset()
+    def run(self, seq: AngleSequence, *, fresh: bool = True) -> AngleSequence:
+        """Filter a whole sequence from a fresh state (the filter is reset first); ``fresh=False`` continues
+        from the state the last call left, so a recording run in consecutive chunks gives the same values."""
+        if fresh:
+            self.reset()
         out = np.empty_like(seq.values)
         for i in range(len(seq)):
             out[i] = self.step(float(seq.timestamps[i]), seq.values[i], seq.confidence[i])
@@ -54,13 +56,14 @@ class Filter(ABC):
 @runtime_checkable
 class JointSmoother(Protocol):
     """Smooths joint positions (metres) before vectorization, as the Kinect SDK does; ``step`` returns a new
-    skeleton with the same joints and confidences, ``run`` a whole recording from a fresh state."""
+    skeleton with the same joints and confidences, ``run`` a whole recording from a fresh state (``fresh=False``:
+    continuing from the last call's state, for a recording taken in chunks)."""
 
     def reset(self) -> None: ...
 
     def step(self, skeleton: Skeleton) -> Skeleton: ...
 
-    def run(self, seq: SkeletonSequence) -> SkeletonSequence: ...
+    def run(self, seq: SkeletonSequence, *, fresh: bool = True) -> SkeletonSequence: ...
 
 
 class Passthrough(Filter):

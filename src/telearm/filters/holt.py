@@ -244,9 +244,10 @@ class HoltJointSmoother:
             smoothed = full
         return Skeleton(skeleton.timestamp, smoothed, skeleton.confidence.copy(), skeleton.joint_set)
 
-    def run(self, seq: SkeletonSequence) -> SkeletonSequence:
-        """Smooth a whole recording from a fresh state."""
-        self.reset()
+    def run(self, seq: SkeletonSequence, *, fresh: bool = True) -> SkeletonSequence:
+        """Smooth a whole recording from a fresh state (``fresh=False``: from where the last call stopped)."""
+        if fresh:
+            self.reset()
         out = np.empty_like(seq.positions)
         for i in range(len(seq)):
             out[i] = self.step(seq[i]).positions

@@ -56,7 +56,9 @@ class RTSSmoother(_Offline):
             raise ValueError("rts: q must be > 0 (the backward pass inverts the predicted covariance)")
         self._kf = KalmanFilter(model=model, q=q, r=r)
 
-    def run(self, seq: AngleSequence) -> AngleSequence:
+    def run(self, seq: AngleSequence, *, fresh: bool = True) -> AngleSequence:
+        if not fresh:
+            raise ValueError(f"{self.name} is an offline smoother: it takes a whole recording, not chunks")
         kf = self._kf
         kf.reset()
         t_len, k = seq.values.shape
@@ -119,7 +121,9 @@ class ZeroPhaseButterworth(_Offline):
         self.cutoff = float(cutoff)
         self.order = int(order)
 
-    def run(self, seq: AngleSequence) -> AngleSequence:
+    def run(self, seq: AngleSequence, *, fresh: bool = True) -> AngleSequence:
+        if not fresh:
+            raise ValueError(f"{self.name} is an offline smoother: it takes a whole recording, not chunks")
         t = np.asarray(seq.timestamps, dtype=np.float64)
         out = np.full(seq.values.shape, np.nan)
         if len(t) < 2:

@@ -146,9 +146,11 @@ class TrackingGate:
         self._learn(lengths, bad, [plan.present[k] and cs[k] >= 1.0 for k in range(6)])
         return conf
 
-    def run(self, seq: SkeletonSequence) -> tuple[SkeletonSequence, NDArray[np.int64]]:
-        """A whole recording from a fresh state: the gated recording and the joints rejected per frame."""
-        self.reset()
+    def run(self, seq: SkeletonSequence, *, fresh: bool = True) -> tuple[SkeletonSequence, NDArray[np.int64]]:
+        """A whole recording from a fresh state: the gated recording and the joints rejected per frame
+        (``fresh=False``: continuing from the last call's state, for a recording taken in chunks)."""
+        if fresh:
+            self.reset()
         conf = np.empty_like(seq.confidence)
         per_frame = np.zeros(len(seq), dtype=np.int64)
         for i in range(len(seq)):

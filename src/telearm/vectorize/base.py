@@ -53,6 +53,7 @@ class Vectorizer(ABC):
         values, conf = self.compute(skeleton.positions, skeleton.confidence, skeleton.joint_set)
         return Angles(skeleton.timestamp, values, conf, self.channels)
 
-    def sequence(self, seq: SkeletonSequence) -> AngleSequence:
+    def sequence(self, seq: SkeletonSequence, *, fresh: bool = True) -> AngleSequence:
+        """A whole recording; ``fresh`` matters only to stateful vectorizers (False: continue the last call)."""
         values, conf = self.compute(seq.positions, seq.confidence, seq.joint_set)
         return AngleSequence(seq.timestamps, values, conf, self.channels)

@@ -188,15 +188,17 @@ class KinematicRetargeter(Vectorizer):
         values, conf = self.step(skeleton.timestamp, skeleton.positions, skeleton.confidence, skeleton.joint_set)
         return Angles(skeleton.timestamp, values, conf, self.channels)
 
-    def sequence(self, seq: SkeletonSequence) -> AngleSequence:
+    def sequence(self, seq: SkeletonSequence, *, fresh: bool = True) -> AngleSequence:
         """A whole recording from a fresh state: the same numbers as ``frame`` on each frame in turn (the same
-        per-frame arithmetic; an offline smoother as the direction filter works here, on the whole recording)."""
-        self.reset()
+        per-frame arithmetic; an offline smoother as the direction filter works here, on the whole recording).
+        ``fresh=False`` continues from the last call's state, so consecutive chunks give the same numbers."""
+        if fresh:
+            self.reset()
         n = len(seq)
         conf_in = seq.confidence
         rejected = np.zeros(n, dtype=np.int64)
         if self.use_gate:
-            gated, rejected = self.gate.run(seq)
+            gated, rejected = self.gate.run(seq, fresh=fresh)
             conf_in = gated.confidence
         frames = [arm_pose_frame(seq.positions[i], conf_in[i], seq.joint_set) for i in range(n)]
         pose = ArmPose(
@@ -208,7 +210,9 @@ class KinematicRetargeter(Vectorizer):
         if self.direction_filter is not None:
             c12 = np.repeat(pose.confidence, 3, axis=1)
             flat = directions.reshape(n, 12)
-            smooth = self.direction_filter.run(AngleSequence(seq.timestamps, flat, c12, _DIRECTION_CHANNELS))
+            smooth = self.direction_filter.run(
+                AngleSequence(seq.timestamps, flat, c12, _DIRECTION_CHANNELS), fresh=fresh
+            )
             directions = np.stack([unit(v.reshape(4, 3)) for v in smooth.values])
         values = np.empty((n, len(self.channels)))
         conf = np.empty_like(values)
