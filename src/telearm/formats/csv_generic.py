@@ -10,11 +10,15 @@ An all-zero position means "not tracked" (as in Kinect files), so confidence 0: 
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import warnings
+from collections.abc import Iterator, Sequence
+from itertools import islice
+from typing import TextIO
 
 import numpy as np
 
 from telearm.formats._common import (
+    FloatArray,
     PathArg,
     check_confidence,
     check_timestamps,
@@ -115,3 +119,98 @@ def write_csv(path: PathArg, seq: SkeletonSequence, *, confidence: bool = True) 
         lines.append(",".join(cells))
     with open(path, "w", encoding="utf-8", newline="\n") as fh:
         fh.write("\n".join(lines) + "\n")
+
+
+#: Rows per chunk of :func:`read_csv_chunks`: large enough that numpy's per-call cost vanishes, small enough
+#: that a chunk's text and arrays stay a few tens of MB whatever the recording's length.
+CHUNK_FRAMES = 8192
+
+
+def read_csv_chunks(path: PathArg, frames: int = CHUNK_FRAMES) -> Iterator[SkeletonSequence]:
+    """:func:`read_csv`'s recording as consecutive chunks of at most ``frames`` rows, read as it goes.
+
+    The same arrays as :func:`read_csv`, cut in pieces; each chunk's text goes through one ``np.fromstring``.
+    Anything that fast path does not take exactly (an empty-looking cell with spaces, a bad number, a row
+    of the wrong width, text that is not UTF-8, timestamps out of order, a confidence out of range) hands over to
+    :func:`read_csv` itself, so the error raised is its own, naming the line.
+    """
+    if frames < 1:
+        raise ValueError(f"frames per chunk must be >= 1, got {frames}")
+    done = 0  # frames already yielded
+    try:
+        with open(path, encoding="utf-8-sig", newline="") as fh:
+            header_no, header = _first_row(fh)
+            if header is None:
+                raise _NotFastError
+            columns = [c.strip() for c in header.split(",")]
+            joints, cols = _parse_header(path, header_no, columns)
+            xyz = np.array([[cols[j][a] for a in _AXES] for j in joints])
+            with_c = [i for i, j in enumerate(joints) if "c" in cols[j]]
+            c_cols = [cols[joints[i]]["c"] for i in with_c]
+            joint_set = (
+                CANONICAL
+                if joints == CANONICAL_JOINTS
+                else JointSet("generic_csv", joints, {j: j for j in joints})
+            )
+            last_t = -np.inf
+            while True:
+                lines = list(islice(fh, frames))
+                if not lines:
+                    break
+                table = _fast_table(lines, len(columns))
+                if table is None:
+                    raise _NotFastError
+                t = table[:, 0]
+                if not (np.all(np.isfinite(t)) and t[0] > last_t and np.all(np.diff(t) > 0)):
+                    raise _NotFastError
+                last_t = float(t[-1])
+                positions = np.ascontiguousarray(table[:, xyz])
+                conf = np.ones(positions.shape[:2])
+                if with_c:
+                    given = table[:, c_cols]
+                    if np.any((given < 0) | (given > 1)):
+                        raise _NotFastError
+                    conf[:, with_c] = np.where(np.isnan(given), 1.0, given)
+                conf = mask_confidence(positions, conf)
+                yield SkeletonSequence(np.ascontiguousarray(t), positions, conf, joint_set, str(path))
+                done += len(t)
+        if done == 0:
+            raise _NotFastError  # a header and no rows: read_csv's message
+    except (_NotFastError, UnicodeDecodeError):
+        whole = read_csv(path)  # raises the exact error; if it does not, the file was fine after all
+        for k in range(done, len(whole), frames):
+            yield whole.slice(k, k + frames)
+
+
+class _NotFastError(Exception):
+    """The fast path cannot take this text as it is: read_csv decides."""
+
+
+def _first_row(fh: TextIO) -> tuple[int, str | None]:
+    for no, line in enumerate(fh, start=1):
+        if line.strip():
+            return no, line.rstrip("\r\n")
+    return 0, None
+
+
+def _fast_table(lines: list[str], ncols: int) -> FloatArray | None:
+    """Rows of ``ncols`` comma-separated numbers (empty cells: NaN) as one array, or None if any row is not
+    exactly that (read_csv then says which)."""
+    rows = [s.rstrip("\r\n") for s in lines]
+    rows = [s for s in rows if s.strip()]
+    if not rows or any(s.count(",") != ncols - 1 for s in rows):
+        return None
+    text = "," + ",".join(rows) + ","
+    if " " in text or "\t" in text:  # np.fromstring reads blanks its own way: read_csv strips each cell
+        return None
+    while ",," in text:
+        text = text.replace(",,", ",nan,")
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("error")
+            values = np.fromstring(text[1:-1], dtype=np.float64, sep=",")
+    except (ValueError, DeprecationWarning):
+        return None
+    if values.size != len(rows) * ncols:
+        return None
+    return values.reshape(len(rows), ncols)

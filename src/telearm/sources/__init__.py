@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -37,6 +38,39 @@ def load_recording(path: str | Path, fmt: str | None = None) -> SkeletonSequence
         raise
     except OSError as e:  # permissions, I/O errors, special files
         raise FormatError(p, "file", "a readable file", e.strerror or str(e)) from None
+
+
+def read_recording_chunks(
+    path: str | Path, fmt: str | None = None, frames: int = 8192
+) -> Iterator[SkeletonSequence]:
+    """:func:`load_recording`'s frames as consecutive chunks of at most ``frames``: a generic CSV is read as it
+    goes (memory follows the chunk); any other format is read whole, then cut. Errors are load_recording's."""
+    from telearm.formats import FormatError
+    from telearm.formats.csv_generic import read_csv_chunks
+
+    p = Path(path)
+    if p.is_file() and p.suffix.lower() != ".mcap" and _is_generic_csv(p, fmt):
+        try:
+            yield from read_csv_chunks(p, frames)
+        except UnicodeDecodeError as e:
+            raise FormatError(p, f"byte {e.start}", "a text file (UTF-8)", e.reason) from None
+        except OSError as e:
+            raise FormatError(p, "file", "a readable file", e.strerror or str(e)) from None
+        return
+    seq = load_recording(path, fmt)
+    for k in range(0, len(seq), frames):
+        yield seq.slice(k, k + frames)
+
+
+def _is_generic_csv(path: Path, fmt: str | None) -> bool:
+    from telearm.formats import FormatError, detect_format
+
+    if fmt is not None:
+        return fmt.strip().lower() == "csv"
+    try:
+        return detect_format(path) == "csv"
+    except (FormatError, OSError, UnicodeDecodeError):  # load_recording says what is wrong
+        return False
 
 
 def open_source(spec: str, **options: Any) -> Source:
@@ -77,4 +111,4 @@ def open_source(spec: str, **options: Any) -> Source:
     return replay(seq, float(options.get("speed", 1.0)))
 
 
-__all__ = ["SOURCE_SPECS", "LiveSource", "Source", "load_recording", "open_source"]
+__all__ = ["SOURCE_SPECS", "LiveSource", "Source", "load_recording", "open_source", "read_recording_chunks"]
