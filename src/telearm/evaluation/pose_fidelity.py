@@ -53,6 +53,7 @@ from telearm.evaluation.results import (
 )
 from telearm.filters import make_joint_smoother
 from telearm.kinematics import RobotModel, load_robot_model
+from telearm.kinematics.model import robot_directions
 from telearm.pipeline import BatchResult, Pipeline
 from telearm.pose import SEGMENTS, arm_pose
 from telearm.pose.arm_pose import SEG_END, SEG_START, arm_joints
@@ -74,21 +75,6 @@ OVER_DEG = 30.0
 
 
 # -- geometry -------------------------------------------------------------------------------------------------
-
-
-def robot_directions(model: RobotModel, servo_deg: FloatArray) -> FloatArray:
-    """Unit directions (T, 4, 3) of the robot's segments (``SEGMENTS`` order) from servo degrees (T, S) in the
-    robot's servo order, by forward kinematics; NaN where a servo of that arm was never commanded."""
-    q = model.servo_to_joints(np.asarray(servo_deg, dtype=np.float64))
-    out = np.full((*np.shape(servo_deg)[:-1], 4, 3), np.nan)
-    for side, k in (("right", 0), ("left", 2)):
-        if side not in model.arms:
-            continue
-        seg = model.arms[side].fk(q[side])
-        bad = ~np.isfinite(q[side]).all(axis=-1, keepdims=True)
-        out[..., k, :] = np.where(bad, np.nan, seg.upper)
-        out[..., k + 1, :] = np.where(bad, np.nan, seg.fore)
-    return out
 
 
 def angle_deg(a: FloatArray, b: FloatArray) -> FloatArray:

@@ -139,3 +139,20 @@ def load_robot_model(robot: Robot | str | Path) -> RobotModel:
     if not isinstance(robot, Robot):
         robot = load_robot(robot)
     return model_from_robot(robot)
+
+
+def robot_directions(model: RobotModel, servo_deg: FloatArray) -> FloatArray:
+    """Unit directions (T, 4, 3) of the robot's segments (right upper, right fore, left upper, left fore, as
+    :data:`telearm.pose.SEGMENTS`) from servo degrees (T, S) in the robot's servo order, by forward kinematics;
+    NaN where a servo of that arm was never commanded. Here, not in evaluation, so ``telearm angles`` need not
+    import the evaluation's scipy.signal and scipy.stats."""
+    q = model.servo_to_joints(np.asarray(servo_deg, dtype=np.float64))
+    out = np.full((*np.shape(servo_deg)[:-1], 4, 3), np.nan)
+    for side, k in (("right", 0), ("left", 2)):
+        if side not in model.arms:
+            continue
+        seg = model.arms[side].fk(q[side])
+        bad = ~np.isfinite(q[side]).all(axis=-1, keepdims=True)
+        out[..., k, :] = np.where(bad, np.nan, seg.upper)
+        out[..., k + 1, :] = np.where(bad, np.nan, seg.fore)
+    return out
