@@ -9,8 +9,8 @@ MUTATION_STAMP := $(VENV)/.mutation-installed-stamp
 .PHONY: demo test lint pytest firmware-test system-deps bench mutation clean
 
 # The demo needs only the core; the tests also need the linters, the peer filters, MediaPipe, OpenNI's bindings,
-# the URDF loader, the network stations' Zenoh and cryptography, the camera channel's aiortc, and the live view
-# (viser; Playwright drives Debian's chromium, which system-deps installs).
+# the URDF loader, the network stations' Zenoh and cryptography, the camera channel's aiortc, the live view
+# (viser; Playwright drives Debian's chromium, which system-deps installs), and pyarrow for Parquet output.
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
 	$(BIN)/pip install -q --upgrade pip
@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml
 	touch $@
 
 $(TEST_STAMP): $(STAMP)
-	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,ros2-zenoh,urdf,net,video,view]'
+	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,ros2-zenoh,urdf,net,video,view,parquet]'
 	touch $@
 
 demo: $(STAMP)
@@ -44,7 +44,7 @@ bench: $(TEST_STAMP)
 	$(BIN)/python bench/pipeline.py
 
 $(MUTATION_STAMP): $(TEST_STAMP)
-	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,ros2-zenoh,urdf,net,view,mutation]'
+	$(BIN)/pip install -q -e '.[dev,peers,mediapipe,openni,dynamixel,ros2,ros2-zenoh,urdf,net,view,parquet,mutation]'
 	touch $@
 
 # Mutation testing of the core modules ([tool.mutmut] in pyproject.toml), then docs/mutation.md from the
