@@ -15,7 +15,6 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-import scipy.io
 from numpy.typing import NDArray
 
 from telearm.formats._common import PathArg, frame_times, present
@@ -45,6 +44,8 @@ DHP19_TO_KINECT = np.array([[-1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, 1.0, 0.0]])
 
 
 def _load(path: PathArg) -> dict[str, Any]:
+    import scipy.io  # here: it takes seconds to import, and every reader of any format imports this module
+
     try:
         return scipy.io.loadmat(str(path))
     except FileNotFoundError:
