@@ -145,3 +145,21 @@ def test_angles_parquet_holds_what_the_csv_holds(
             decimals = len(next((c for c in cells if c), "0.000").partition(".")[2])
             text = ["" if not np.isfinite(v) else f"{v:.{decimals}f}" for v in got]
             assert text == cells, name
+
+
+def test_csv_writer_quotes_a_line_break_inside_a_cell(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from telearm.cli.angles_table import AnglesChunk, CsvWriter
+
+    pipe = build_pipeline(PipelineSpec(robot=ROBOT, retarget="paper"))
+    result = pipe.run_batch(read_skeletons(DEMO_RECORDING).slice(0, 5))
+    two_lines = [b"<1,90,30>\n<2,45,30>\n"] * 5  # a protocol line that holds a line break
+    chunk = AnglesChunk(replace(result, data=two_lines), np.zeros((5, 12)), np.full((5, 12), np.nan))
+    writer = CsvWriter(tmp_path / "t.csv", pipe.vectorizer.channels, result.servo_ids)
+    writer.write(chunk)
+    writer.close()
+    rows = list(csv.reader((tmp_path / "t.csv").open(newline="")))
+    assert [r[-1] for r in rows[1:]] == ["<1,90,30>\n<2,45,30>"] * 5
+    assert [r[-2] for r in rows[1:]] == [" ".join(s) for s in result.states]
+    assert {len(r) for r in rows} == {len(rows[0])}

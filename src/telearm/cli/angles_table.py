@@ -8,6 +8,7 @@ chunk by chunk, so memory follows the chunk, not the recording.
 from __future__ import annotations
 
 import csv
+import io
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -70,8 +71,8 @@ class TableWriter(Protocol):
 
 
 class CsvWriter:
-    """The CSV: each chunk's numbers formatted one row at a time by one ``%`` format (C speed), the cells
-    quoted by the csv module as before."""
+    """The CSV: each chunk's numbers formatted one row at a time by one ``%`` format (C speed), the text cells
+    quoted by the csv module, rows ended by ``\\r\\n`` as the csv module ends them."""
 
     def __init__(self, path: str | Path, channels: tuple[str, ...], servo_ids: tuple[int, ...]) -> None:
         self._fh = open(path, "w", newline="")  # noqa: SIM115 (closed by close(), chunk after chunk)
@@ -94,10 +95,15 @@ class CsvWriter:
         text = "\n".join([fmt % tuple(row) for row in table.tolist()])
         # "no value" is an empty cell; only the columns that can lack a value can hold a NaN or an infinity
         text = text.replace("-inf", "").replace("inf", "").replace("nan", "")
+        numbers = text.split("\n")
         states, lines = chunk.texts()
-        self._csv.writerows(
-            [*cells.split(","), st, ln] for cells, st, ln in zip(text.split("\n"), states, lines, strict=True)
-        )
+        texts = io.StringIO()  # the two text cells of each row, quoted by the csv module
+        csv.writer(texts, lineterminator="\n").writerows(zip(states, lines, strict=True))
+        pairs = texts.getvalue().split("\n")[:-1]
+        if len(pairs) == len(numbers):
+            self._fh.write("".join([f"{a},{b}\r\n" for a, b in zip(numbers, pairs, strict=True)]))
+        else:  # a line break inside a cell: let the csv module write whole rows
+            self._csv.writerows([*a.split(","), st, ln] for a, st, ln in zip(numbers, states, lines, strict=True))
 
     def close(self) -> None:
         self._fh.close()
