@@ -163,3 +163,17 @@ def test_csv_writer_quotes_a_line_break_inside_a_cell(tmp_path: Path) -> None:
     assert [r[-1] for r in rows[1:]] == ["<1,90,30>\n<2,45,30>"] * 5
     assert [r[-2] for r in rows[1:]] == [" ".join(s) for s in result.states]
     assert {len(r) for r in rows} == {len(rows[0])}
+
+
+def test_a_bad_row_late_in_the_file_is_one_line_and_leaves_no_table(
+    demo_csv: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    lines = demo_csv.read_text().splitlines()
+    lines[180] = lines[180].replace(",", ",x", 1)  # a bad number, chunks after the first
+    bad = tmp_path / "bad.csv"
+    bad.write_text("\n".join(lines) + "\n")
+    monkeypatch.setattr(batch_cli, "CHUNK_FRAMES", 50)
+    out = tmp_path / "out.csv"
+    assert main(["angles", "--input", str(bad), "--out", str(out), "--robot", ROBOT]) == 2
+    assert "line 181" in capsys.readouterr().err
+    assert not out.exists()

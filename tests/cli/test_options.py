@@ -88,7 +88,7 @@ def test_a_bug_is_not_swallowed(monkeypatch: pytest.MonkeyPatch) -> None:
     def broken(*_a: object) -> None:
         raise ValueError("a bug")
 
-    monkeypatch.setattr(batch, "load_recording", broken)
+    monkeypatch.setattr(batch, "read_recording_chunks", broken)
     with pytest.raises(ValueError, match="a bug"):
         main(["angles", "--input", str(DEMO_RECORDING), "--out", "x.csv"])
     assert issubclass(ParameterError, TelearmError) and issubclass(ParameterError, ValueError)

@@ -14,14 +14,17 @@ recording and gets it in one piece.
 from __future__ import annotations
 
 import argparse
+import itertools
 import time
 from collections.abc import Iterator
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from telearm.cli.angles_table import OUT_FORMATS, AnglesChunk, open_writer
 from telearm.cli.options import add_pipeline_options, build_pipeline, spec_from_args
+from telearm.formats import FormatError
 from telearm.kinematics import RobotModel, load_robot_model
 from telearm.kinematics.model import robot_directions
 from telearm.pipeline import BatchResult, Pipeline
@@ -87,19 +90,25 @@ def _concat(parts: list[SkeletonSequence]) -> SkeletonSequence:
 
 
 def cmd_angles(args: argparse.Namespace) -> int:
+    start = time.perf_counter()
     chunks = read_recording_chunks(args.input, args.format, CHUNK_FRAMES)
+    first = next(chunks, None)  # a file that cannot be read at all fails here, before anything is written
+    if first is None:
+        raise FormatError(args.input, "file", "at least one frame", "none")
     pipe = build_pipeline(spec_from_args(args))
     model = _robot_model(pipe)
-    start = time.perf_counter()
     writer = open_writer(args.out, args.out_format, pipe.vectorizer.channels, tuple(int(i) for i in pipe.map.ids))
     frames = 0
     try:
-        for seq, result in _results(pipe, chunks):
+        for seq, result in _results(pipe, itertools.chain([first], chunks)):
             operator, robot = _pose_columns(seq, model, result.servo)
             writer.write(AnglesChunk(result, operator, robot))
             frames += len(seq)
-    finally:
+    except BaseException:  # a bad frame later in the file: no half-written table is left behind
         writer.close()
+        Path(args.out).unlink(missing_ok=True)
+        raise
+    writer.close()
     elapsed = time.perf_counter() - start
     c = pipe.safety.counters
     fps = frames / elapsed if elapsed > 0 else float("inf")
