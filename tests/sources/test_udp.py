@@ -296,7 +296,9 @@ def test_hostile_times_neither_move_lock_out_nor_freeze_the_idle_timer() -> None
 def test_a_sender_run_twice_is_resynchronised_and_logged(caplog: pytest.LogCaptureFixture) -> None:
     caplog.set_level("WARNING", logger="telearm.sources.udp")
     seq = read_skeletons(RECORDING)
-    src = UdpSource("127.0.0.1", 0, timeout=0.05, idle_frames=False)
+    # At --speed 8 the sender's clock runs 8x faster than the receiver's, so a 150 ms stall of this loaded
+    # machine already looks like a 1 s leap; allow for it: the restart (t back to 0) is what is tested.
+    src = UdpSource("127.0.0.1", 0, timeout=0.05, idle_frames=False, max_leap=8.0)
     got: list[Skeleton] = []
     reader = threading.Thread(target=lambda: got.extend(src), daemon=True)
     reader.start()
