@@ -19,6 +19,10 @@ p11``. A frame at time ``t``:
      above) and is updated with ``y = 0``, ``S = p00 + R``. A sample within the gate sets the count to 0.
    * the update: ``K = (p00, p01) / S``, ``theta += K0 y``, ``rate += K1 y``, ``p00 -= K0 p00``,
      ``p01 -= K0 p01``, ``p11 -= K1 p01`` (the old ``p01``).
+   * with ``adapt_frames`` N > 0 each channel has its own ``r`` (``r`` at the first frame, kept through
+     restarts): before the gate test, ``r += c (min(y^2, gate^2 S) / kappa - S) / N`` with the ``S`` above
+     (the square is not clipped without a gate), then ``r`` is clipped to ``[lo r0, hi r0]``; ``kappa`` is
+     ``E[min(z^2, gate^2)]`` of a unit normal z (1 without a gate).
    A channel with no measurement keeps its prediction and its gated count; once its last measurement is
    more than ``max_gap`` seconds old, ``rate = 0`` and ``p01 = 0`` (it holds).
 3. Output ``fold(theta + lead rate)`` (``theta + lead rate`` without the fold), NaN before the first
@@ -48,6 +52,7 @@ class _Channel:
     p11: float = 0.0
     gated_run: int = 0
     last_measured: float = -math.inf
+    r: float = math.nan
 
 
 class ReferenceFoldKalman:
@@ -62,9 +67,18 @@ class ReferenceFoldKalman:
         fold_angles: bool = True,
         max_gap: float = 0.5,
         p0_rate: float = 1.0e4,
+        adapt_frames: int = 0,
+        adapt_bounds: tuple[float, float] = (1e-4, 100.0),
     ) -> None:
         self.q, self.r, self.model, self.gate, self.gate_reset = q, r, model, gate, gate_reset
         self.lead, self.fold_angles, self.max_gap, self.p0_rate = lead, fold_angles, max_gap, p0_rate
+        self.adapt_frames, self.adapt_bounds = adapt_frames, adapt_bounds
+        if gate is None:
+            self.kappa = 1.0
+        else:  # E[z^2; |z| < g] + g^2 P(|z| > g), by parts
+            tail = math.erfc(gate / math.sqrt(2.0))
+            self.kappa = 1.0 - tail - 2.0 * gate * math.exp(-gate * gate / 2.0) / math.sqrt(2.0 * math.pi)
+            self.kappa += gate * gate * tail
         self.channels: list[_Channel] = []
         self.t_last: float | None = None
         #: how often each path ran ("start", "gated", "restart", "hold"): tests check their streams take them all
@@ -104,17 +118,24 @@ class ReferenceFoldKalman:
         ch.p00, ch.p01, ch.p11 = ch.p00 - k0 * ch.p00, ch.p01 - k0 * ch.p01, ch.p11 - k1 * ch.p01
 
     def _measure(self, ch: _Channel, m: float, c: float) -> None:
-        big_r = self.r / c
+        if math.isnan(ch.r):
+            ch.r = self.r
+        big_r = ch.r / c
         if not ch.seen:
             self._start(ch, m, big_r)
             return
         y = self._innovation(ch, m)
         s = ch.p00 + big_r
+        if self.adapt_frames > 0:
+            yy = y * y if self.gate is None else min(y * y, self.gate**2 * s)
+            ch.r += c * (yy / self.kappa - s) / self.adapt_frames
+            ch.r = min(max(ch.r, self.adapt_bounds[0] * self.r), self.adapt_bounds[1] * self.r)
         if self.gate is not None and y * y / s > self.gate**2:
             ch.gated_run += 1
             self.counts["gated"] += 1
             if ch.gated_run >= self.gate_reset:
                 self.counts["restart"] += 1
+                big_r = ch.r / c  # the noise estimate of this frame, adapted already
                 self._start(ch, m, big_r)
                 y, s = 0.0, ch.p00 + big_r
             else:

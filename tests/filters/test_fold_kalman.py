@@ -418,6 +418,10 @@ REFERENCE_CASES: list[tuple[dict[str, object], set[str]]] = [
      {"gated", "restart"}),
     ({"model": "cv", "q": 3000.0, "r": 30.0, "gate": None, "max_gap": 0.2}, set()),
     ({"model": "cv", "q": 3000.0, "r": 30.0, "fold_angles": False, "gate": 3.0}, {"gated", "restart"}),
+    ({"adapt_frames": 30}, {"gated"}),
+    ({"model": "cp", "q": 300.0, "r": 30.0, "gate": 2.0, "gate_reset": 2, "adapt_frames": 10,
+      "adapt_bounds": (0.05, 20.0)}, {"gated", "restart"}),
+    ({"model": "cv", "q": 3000.0, "r": 30.0, "gate": None, "adapt_frames": 50}, set()),
 ]
 
 
@@ -442,3 +446,95 @@ def test_outputs_equal_the_plain_reference(params: dict[str, object], paths: set
     assert counts["start"] >= 8 and counts["hold"] > 0
     assert all(counts[p] > 0 for p in paths), counts
     assert steady > len(t) // 4 if f.steady_state else steady == 0
+
+
+def _walk_plus_noise(q: float, r: float, n: int, k: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """A random walk of ``q`` deg^2/s at 30 Hz plus white measurement noise of variance ``r``: exactly the CP
+    model, so the right ``r`` is known."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(n) / 30.0
+    walk = np.cumsum(rng.normal(0.0, np.sqrt(q / 30.0), (n, k)), axis=0)
+    return t, 90.0 + walk + rng.normal(0.0, np.sqrt(r), (n, k))
+
+
+@pytest.mark.parametrize("r_true", [0.5, 9.0, 200.0])
+@pytest.mark.parametrize("gate", [2.2, None])
+def test_the_noise_estimate_converges_to_the_true_variance(r_true: float, gate: float | None) -> None:
+    """From a start 20 times too low or too high, the estimate's mean over the last 4000 of 5000 frames is
+    within 5 % of the noise variance (the gate's clipping corrected) over 4 channels, 15 % on each (the
+    noise is 0.5 to 200 times the walk's step variance: the smaller, the less the innovations tell)."""
+    t, z = _walk_plus_noise(q=30.0, r=r_true, n=5000, k=4, seed=3)
+    for start in (r_true / 20.0, r_true * 20.0):
+        f = FoldKalman(q=30.0, r=start, gate=gate, fold_angles=False, adapt_frames=100, adapt_bounds=(1e-3, 1e3))
+        est = np.array([(f.step(float(t[i]), z[i], np.ones(4)), f.r_estimate)[1] for i in range(len(t))])
+        np.testing.assert_allclose(est[1000:].mean(), r_true, rtol=0.05)
+        np.testing.assert_allclose(est[1000:].mean(axis=0), r_true, rtol=0.15)
+
+
+def test_without_the_gate_correction_the_clipped_estimate_would_be_low() -> None:
+    """kappa: clipping a unit normal's square at 2.2^2 leaves 0.951 of its mean (numerically, 1e6 draws)."""
+    from telearm.filters.fold_kalman import clipped_unit_variance
+
+    z = np.random.default_rng(0).standard_normal(1_000_000)
+    assert clipped_unit_variance(2.2) == pytest.approx(np.minimum(z * z, 2.2**2).mean(), rel=3e-3)
+    assert clipped_unit_variance(2.2) == pytest.approx(0.9507, abs=1e-4)
+    assert clipped_unit_variance(None) == 1.0
+
+
+def test_the_noise_estimate_stays_within_its_bounds() -> None:
+    """Noise far above ``hi r`` puts the estimate on ``hi r``; a noiseless channel on ``lo r``; never beyond."""
+    t, z = _walk_plus_noise(q=30.0, r=400.0, n=1500, k=1, seed=4)
+    quiet = 90.0 + 0.0 * z
+    f = FoldKalman(q=30.0, r=4.0, fold_angles=False, adapt_frames=20, adapt_bounds=(0.5, 10.0))
+    g = FoldKalman(q=30.0, r=4.0, fold_angles=False, adapt_frames=20, adapt_bounds=(0.5, 10.0))
+    seen_f, seen_g = [], []
+    for i in range(len(t)):
+        f.step(float(t[i]), z[i], np.ones(1))
+        g.step(float(t[i]), quiet[i], np.ones(1))
+        seen_f.append(f.r_estimate[0])
+        seen_g.append(g.r_estimate[0])
+    assert min(seen_f) >= 2.0 and max(seen_f) <= 40.0 and seen_f[-1] == 40.0
+    assert min(seen_g) >= 2.0 and max(seen_g) <= 40.0 and seen_g[-1] == 2.0
+
+
+def test_a_gross_error_moves_the_estimate_by_a_bounded_step() -> None:
+    """One sample 10^4 standard deviations off moves r by at most c (gate^2 S / kappa - S) / N."""
+    t, z = _walk_plus_noise(q=30.0, r=9.0, n=400, k=1, seed=5)
+    f = FoldKalman(q=30.0, r=9.0, fold_angles=False, adapt_frames=50)
+    for i in range(399):
+        f.step(float(t[i]), z[i], np.ones(1))
+    before, s = f.r_estimate[0], f.P[0, 0] + 30.0 / 30.0 + f.r_estimate[0]  # prior P00 (after predict) + r
+    f.step(float(t[399]), z[399] + 3.0e4, np.ones(1))
+    from telearm.filters.fold_kalman import clipped_unit_variance
+
+    step = (2.2**2 * s / clipped_unit_variance(2.2) - s) / 50
+    assert 0.0 < f.r_estimate[0] - before == pytest.approx(step, rel=1e-9)
+
+
+def test_a_restart_keeps_the_noise_estimate_and_reset_forgets_it() -> None:
+    """The noise is the sensor's: a channel restarted by a real jump keeps its estimate (and starts with
+    P00 = r_estimate / 2); ``reset`` starts again at ``r``; with ``adapt_frames`` 0 it is ``r`` throughout."""
+    t, z = _walk_plus_noise(q=30.0, r=1.0, n=900, k=1, seed=6)
+    z[600:] += 500.0  # a real jump: gate_reset gated samples, then a restart
+    f = FoldKalman(q=30.0, r=25.0, fold_angles=False, adapt_frames=30, gate_reset=4)
+    est = np.array([(f.step(float(t[i]), z[i], np.ones(1)), f.r_estimate[0])[1] for i in range(len(t))])
+    assert est[599] < 2.0  # learned: far below the 25 it started at
+    # the restart frame (603, the 4th gated sample) starts at the frame's estimate: P00 = R / 2 after its update
+    assert f.P[0, 0] != 0.0
+    assert est[603] < 5.0 and est[620] < 3.0  # the three gated steps before it are bounded; not back to 25
+    f.reset()
+    f.step(0.0, np.array([90.0]), np.ones(1))
+    assert f.r_estimate[0] == 25.0
+    fixed = FoldKalman(q=30.0, r=25.0, fold_angles=False)
+    for i in range(100):
+        fixed.step(float(t[i]), z[i], np.ones(1))
+    assert fixed.r_estimate[0] == 25.0
+
+
+def test_adapting_turns_the_frozen_gain_off_and_checks_its_parameters() -> None:
+    assert not FoldKalman(adapt_frames=10).steady_state
+    assert FoldKalman().steady_state
+    for bad in ({"adapt_frames": -1}, {"adapt_bounds": (0.0, 10.0)}, {"adapt_bounds": (2.0, 10.0)},
+                {"adapt_bounds": (0.1, 0.5)}, {"adapt_bounds": (0.1, float("inf"))}):  # fmt: skip
+        with pytest.raises(ValueError, match="adapt"):
+            FoldKalman(**bad)

@@ -27,6 +27,16 @@ Why each piece is there (how each was measured: docs/filters.md):
   rejection). After ``gate_reset`` consecutive gated samples the channel restarts at the measurement: that
   was a real jump. The restart starts the channel as a first sample does (``theta = m``, no rate,
   ``P00 = R``) and then takes that sample in (innovation 0), so ``P00 = R / 2``.
+* **Adaptive noise** (``adapt_frames`` N > 0; off by default). The measurement noise ``r`` is a property of
+  the sensor (a quiet mocap, a Kinect, the paper's heavy noise preset differ by orders of magnitude), so
+  each channel can estimate its own from its innovations: covariance matching with exponential forgetting
+  (Sage & Husa 1969; Mehra 1970), ``r_i += c (min(y^2, gate^2 S) / kappa - S) / N`` with ``S`` the
+  innovation's variance, bounded to ``[lo r, hi r]`` (``adapt_bounds``). At the right ``r`` the innovation's
+  mean square is ``S``, so that is the fixed point. The squared innovation is clipped at the gate, so a
+  gross error moves the estimate by a bounded step, and divided by ``kappa = E[min(z^2, gate^2)]`` of a unit
+  normal, so the clipping leaves no bias on Gaussian noise. The estimate is the sensor's, not the motion's:
+  a channel's restart keeps it; ``reset`` starts it again at ``r``. The gain then changes every frame, so
+  the steady-state path is off.
 * **Latency.** ``lead`` seconds of prediction (``theta + lead * rate``) cancel a known sensor delay (the
   Kinect v1 skeleton is about two frames late; our noise model's ``latency_frames``). The state is unchanged.
 * **Missing data.** Predicted through for up to ``max_gap`` seconds, then the rate is zeroed so the output
@@ -52,6 +62,8 @@ covariance's last converging digits.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from telearm.filters.base import Filter, FloatArray
@@ -64,6 +76,17 @@ _mod, _abs, _copysign, _matmul = np.mod, np.abs, np.copysign, np.matmul
 def fold(theta: FloatArray) -> FloatArray:
     """The VA's unsigned angle of an unfolded angle: reflect at 0 and 180 (period 360)."""
     return 180.0 - _abs(_mod(theta, 360.0) - 180.0)
+
+
+def clipped_unit_variance(gate: float | None) -> float:
+    """``E[min(z^2, gate^2)]`` for a unit normal z (1 without a gate): what clipping at the gate leaves of a
+    squared innovation's mean."""
+    if gate is None:
+        return 1.0
+    g = float(gate)
+    tail = math.erfc(g / math.sqrt(2.0))  # P(|z| > g)
+    density = math.exp(-0.5 * g * g) / math.sqrt(2.0 * math.pi)
+    return (1.0 - tail - 2.0 * g * density) + g * g * tail
 
 
 class FoldKalman(Filter):
@@ -89,6 +112,8 @@ class FoldKalman(Filter):
         max_gap: float = 0.5,
         p0_rate: float = 1.0e4,
         steady_state: bool = True,
+        adapt_frames: int = 0,
+        adapt_bounds: tuple[float, float] = (1e-4, 100.0),
     ) -> None:
         """Defaults: ``model``, ``q``, ``r``, ``gate`` and ``gate_reset`` are the one parameter set
         ``bench/filters.py`` chooses for all data, rounded (on which data and why: docs/filters.md). The gate
@@ -99,6 +124,8 @@ class FoldKalman(Filter):
         ``max_gap`` 0.5 s: 15 Kinect frames, longer than tracking blips, shorter than a real loss.
         ``p0_rate`` (100 deg/s)^2 is a loose prior on a new channel's rate.
         ``steady_state`` freezes the converged gain (see the module docstring); False recomputes it every frame.
+        ``adapt_frames`` N > 0 estimates each channel's measurement noise online with a memory of about N
+        updates, within ``adapt_bounds`` times ``r`` (module docstring); 0 keeps ``r`` fixed.
         """
         if q < 0 or r <= 0:
             raise ValueError("q must be >= 0 and r > 0")
@@ -123,8 +150,23 @@ class FoldKalman(Filter):
         self.fold_angles = bool(fold_angles)
         self.max_gap = float(max_gap)
         self.p0_rate = float(p0_rate)
-        self.steady_state = bool(steady_state)
+        if adapt_frames < 0:
+            raise ValueError("adapt_frames must be >= 0 (0: r fixed)")
+        lo, hi = (float(b) for b in adapt_bounds)
+        if not 0.0 < lo <= 1.0 <= hi < math.inf:
+            raise ValueError(f"adapt_bounds must be (lo, hi) with 0 < lo <= 1 <= hi, got {adapt_bounds!r}")
+        self.adapt_frames = int(adapt_frames)
+        self.adapt_bounds = (lo, hi)
+        self._adapt = self.adapt_frames > 0
+        self._kappa = clipped_unit_variance(self.gate)
+        # an adapting R changes the gain every frame: there is no steady state to freeze
+        self.steady_state = bool(steady_state) and not self._adapt
         self.reset()
+
+    @property
+    def r_estimate(self) -> FloatArray:
+        """Each channel's measurement noise (deg^2 at confidence 1): ``r`` unless adapting."""
+        return self._r_hat.copy() if self._k >= 0 else np.zeros(0)
 
     def reset(self) -> None:
         self._k = -1
@@ -163,6 +205,7 @@ class FoldKalman(Filter):
         self._cbytes = b""  # the last frame's confidences, and what they gave (see _confidences)
         self._c_ok = False
         self._rc = np.empty(k)
+        self._r_hat = np.full(k, self.r)  # the measurement noise per channel (adapt_frames: estimated)
         self.seen = np.zeros(k, dtype=bool)
         self._all_seen = False
         self._last = np.full(k, -np.inf)  # time of each channel's last measurement
@@ -205,12 +248,17 @@ class FoldKalman(Filter):
 
     def _confidences(self, confidence: FloatArray) -> tuple[bool, FloatArray]:
         """Whether every channel is confident, and ``r / confidence``: recomputed only when they change."""
+        if self._adapt:  # R moves every frame
+            self._c_ok = bool(confidence.min() > 0)
+            if self._c_ok:
+                _div(self._r_hat, confidence, out=self._rc)
+            return self._c_ok, self._rc
         cb = confidence.tobytes()
         if cb != self._cbytes:
             self._cbytes = cb
             self._c_ok = bool(confidence.min() > 0)
             if self._c_ok:
-                _div(self.r, confidence, out=self._rc)
+                _div(self._r_hat, confidence, out=self._rc)
         return self._c_ok, self._rc
 
     def _innovation(self, m: FloatArray) -> FloatArray:
@@ -322,6 +370,8 @@ class FoldKalman(Filter):
             y = self._innovation(m)
             s0 = _add(self._p00, rc, self._s0)
             worst, d2 = self._gate_test(y, s0)
+            if self._adapt and worst < np.inf:
+                self._adapt_r(y, s0, confidence)
             if worst <= self._g2:
                 self._apply(y, s0)
                 done = plain = True
@@ -380,15 +430,25 @@ class FoldKalman(Filter):
         if restart:  # a real jump, not an outlier: start again at the measurement
             which = np.array([n >= self.gate_reset for n in n_out])
             self._restart(which, m, c)
-            s = np.where(which, self.P[0] + self.r / c, s)
+            s = np.where(which, self.P[0] + self._r_hat / c, s)
             y = np.where(which, 0.0, y)
         self._apply(y, s)
+
+    def _adapt_r(self, y: FloatArray, s0: FloatArray, c: FloatArray) -> None:
+        """Covariance matching (module docstring): move each channel's r towards the value at which its
+        innovation's mean square is its variance ``s0``, by 1/adapt_frames of the gap, within the bounds."""
+        yy = np.minimum(y * y, self._g2 * s0)  # the gate bounds a gross error's pull
+        step = c * (yy / self._kappa - s0) / self.adapt_frames
+        lo, hi = self.adapt_bounds
+        np.clip(self._r_hat + step, lo * self.r, hi * self.r, out=self._r_hat)
 
     def _update(self, m: FloatArray, c: FloatArray) -> None:
         """Update every channel (values finite, confidences > 0), gating as configured."""
         y = self._innovation(m)
-        s0 = self.P[0] + self.r / c
+        s0 = self.P[0] + self._r_hat / c
         worst, d2 = self._gate_test(y, s0)
+        if self._adapt:
+            self._adapt_r(y, s0, c)
         if worst > self._g2:
             self._gated(m, c, y, s0, d2)
         else:
@@ -403,10 +463,11 @@ class FoldKalman(Filter):
         cc = np.where(ok, c, 1.0)
         z = np.where(ok, m, 0.0)
         if upd.any():
-            keep_x, keep_p, keep_n = self.x.copy(), self.P.copy(), list(self._n_out)
+            keep_x, keep_p, keep_n, keep_r = self.x.copy(), self.P.copy(), list(self._n_out), self._r_hat.copy()
             self._update(z, cc)
             self.x[...] = np.where(upd, self.x, keep_x)
             self.P[...] = np.where(upd, self.P, keep_p)
+            self._r_hat[...] = np.where(upd, self._r_hat, keep_r)
             self._n_out = [a if u else b for a, b, u in zip(self._n_out, keep_n, upd.tolist(), strict=True)]
         self._last = np.where(ok, t, np.maximum(self._last, self._t_all))
         stale = ~ok & self.seen & (t - self._last > self.max_gap)
@@ -421,7 +482,7 @@ class FoldKalman(Filter):
     def _restart(self, which: np.ndarray, m: FloatArray, c: FloatArray) -> None:
         self.x[0, which] = m[which]
         self.x[1, which] = 0.0
-        self.P[0, which] = self.r / c[which]
+        self.P[0, which] = self._r_hat[which] / c[which]
         self.P[1, which] = 0.0
         self.P[2, which] = self.p0_rate if self.model == "cv" else 0.0
         for i in np.flatnonzero(which).tolist():
