@@ -14,7 +14,10 @@ from telearm.cli.options import PipelineSpec, build_pipeline
 from telearm.links import avr
 from telearm.sources import load_recording
 
-_PATH = Path(__file__).resolve().parents[2] / "bench" / "latency.py"
+_BENCH = Path(__file__).resolve().parents[2] / "bench"
+if str(_BENCH) not in sys.path:  # bench/latency.py imports its sibling modules (doc_sections, firmware)
+    sys.path.insert(0, str(_BENCH))
+_PATH = _BENCH / "latency.py"
 _spec = importlib.util.spec_from_file_location("bench_latency", _PATH)
 assert _spec is not None and _spec.loader is not None
 bench = importlib.util.module_from_spec(_spec)
