@@ -48,17 +48,22 @@ struct ChannelConfig {
 };
 
 constexpr uint8_t kChannels = 8;
-constexpr ChannelConfig kChannelTable[kChannels] = {
-    //id port bit  0deg  180deg  min   max   rest
-    {1, 'D', 2, 500, 2500, 500, 2500, 900},  // Arduino D2
-    {2, 'D', 3, 500, 2500, 500, 2500, 900},  // D3
-    {3, 'D', 4, 500, 2500, 500, 2500, 900},  // D4
-    {4, 'D', 5, 500, 2500, 500, 2500, 900},  // D5
-    {5, 'D', 6, 500, 2500, 500, 2500, 900},  // D6
-    {6, 'D', 7, 500, 2500, 500, 2500, 900},  // D7
-    {7, 'B', 0, 500, 2500, 500, 2500, 900},  // D8
-    {8, 'B', 1, 500, 2500, 500, 2500, 900},  // D9
+// A static member so that there is one copy of it in the image (limits.cpp defines it): a namespace-scope
+// constexpr array has one per translation unit that indexes it at run time, each in RAM on the AVR.
+struct Channels {
+  static constexpr ChannelConfig kChannelTable[kChannels] = {
+      //id port bit  0deg  180deg  min   max   rest
+      {1, 'D', 2, 500, 2500, 500, 2500, 900},  // Arduino D2
+      {2, 'D', 3, 500, 2500, 500, 2500, 900},  // D3
+      {3, 'D', 4, 500, 2500, 500, 2500, 900},  // D4
+      {4, 'D', 5, 500, 2500, 500, 2500, 900},  // D5
+      {5, 'D', 6, 500, 2500, 500, 2500, 900},  // D6
+      {6, 'D', 7, 500, 2500, 500, 2500, 900},  // D7
+      {7, 'B', 0, 500, 2500, 500, 2500, 900},  // D8
+      {8, 'B', 1, 500, 2500, 500, 2500, 900},  // D9
+  };
 };
+static constexpr const ChannelConfig (&kChannelTable)[kChannels] = Channels::kChannelTable;
 
 // A pin that is high while the firmware parses/applies received bytes (Arduino D13, the Uno's LED):
 // an activity light, and the probe bench/firmware.py uses to count parse cycles in simavr.

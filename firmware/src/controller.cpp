@@ -63,7 +63,7 @@ void Controller::apply(uint32_t now_ms) {
     switch (fr.kind) {
       case FrameKind::Move: {
         Ramp& r = ramp_[fr.channel];
-        r.target = limits_[fr.channel].clamp_mdeg(static_cast<uint32_t>(fr.value) * 100u);
+        r.target = limits_[fr.channel].clamp_mdeg(mul16(fr.value, 100u));  // not a 32x32 __mulsi3
         r.speed = fr.speed;
         attached_ = static_cast<uint8_t>(attached_ | (1u << fr.channel));
         moved = true;

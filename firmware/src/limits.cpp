@@ -2,6 +2,8 @@
 
 namespace telearm {
 
+constexpr config::ChannelConfig config::Channels::kChannelTable[config::kChannels];
+
 namespace {
 // Angle (mdeg, may be out of 0..180000) at which the linear map reaches `ticks`, rounded toward `up`.
 int32_t angle_at(int16_t t0, int16_t span, int32_t ticks, bool up) {
@@ -55,8 +57,5 @@ ChannelLimits::ChannelLimits(const config::ChannelConfig& c)
   if (lo_ > hi_) lo_ = hi_;  // limits that no angle reaches: pin the target at one end
 }
 
-uint32_t ChannelLimits::clamp_mdeg(uint32_t mdeg) const {
-  return mdeg < lo_ ? lo_ : (mdeg > hi_ ? hi_ : mdeg);
-}
 
 }  // namespace telearm

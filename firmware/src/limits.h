@@ -40,18 +40,20 @@ class ChannelLimits {
     return static_cast<uint16_t>(t);
   }
   // The target angle range whose pulses lie inside the hard limits.
-  uint32_t clamp_mdeg(uint32_t mdeg) const;
+  uint32_t clamp_mdeg(uint32_t mdeg) const { return mdeg < lo_ ? lo_ : (mdeg > hi_ ? hi_ : mdeg); }
   uint32_t lo_mdeg() const { return lo_; }
   uint32_t hi_mdeg() const { return hi_; }
 
  private:
-  int16_t t0_ = 1000;
-  int16_t span_ = 4000;  // ticks(180 deg) - ticks(0 deg)
-  uint32_t scale_ = 763549742;  // pulse_scale(|span_|)
-  uint16_t tmin_ = 1000;
-  uint16_t tmax_ = 5000;
-  uint32_t lo_ = 0;
-  uint32_t hi_ = kMaxMdeg;
+  // No default member initializers: the controller builds every channel's limits from config.h, and
+  // defaults here would cost the AVR a copy of them in RAM (.data).
+  int16_t t0_;
+  int16_t span_;  // ticks(180 deg) - ticks(0 deg)
+  uint32_t scale_;  // pulse_scale(|span_|)
+  uint16_t tmin_;
+  uint16_t tmax_;
+  uint32_t lo_;
+  uint32_t hi_;
 };
 
 // 16 x 16 -> 32: the AVR's MUL-based __umulhisi3, not a 32 x 32 __mulsi3.

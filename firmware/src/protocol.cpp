@@ -19,7 +19,6 @@ namespace {
 constexpr uint16_t kMaxAngleTenths = 1800;  // angle 0.0 to 180.0
 constexpr uint16_t kMaxSpeed = 1000;        // speed 0 to 1000
 constexpr uint16_t kMaxMillis = 60000;      // millis 0 to 60000
-inline bool is_wsp(uint8_t c) { return c == ' ' || c == '\t'; }
 // The hex digit's value, or 0xFF.
 inline uint8_t hex(uint8_t c) {
   uint8_t d = static_cast<uint8_t>(c - '0');
@@ -29,21 +28,9 @@ inline uint8_t hex(uint8_t c) {
 }
 }  // namespace
 
-Parser::Parser(const uint8_t* ids, uint8_t n_ids) : num_(0), ids_(ids), n_ids_(n_ids) {
-  reset_line();
-  done_count_ = 0;
-  done_error_ = Error::None;
-}
-
-void Parser::reset_line() {
-  count_ = 0;
-  error_ = Error::None;
-  st_ = St::Between;
-  digit_room_ = 0;
-  length_ = 0;
-  single_on_line_ = false;
-  cur_ = Frame{FrameKind::Move, 0, 0, 0};
-}
+Parser::Parser(const uint8_t* ids, uint8_t n_ids)
+    : length_(0), overlong_(false), error_(Error::None), ids_(ids), n_ids_(n_ids), done_count_(0),
+      done_error_(Error::None) {}
 
 bool Parser::id_to_channel(uint8_t id, uint8_t* channel) const {
   for (uint8_t i = 0; i < n_ids_; ++i) {
@@ -55,240 +42,198 @@ bool Parser::id_to_channel(uint8_t id, uint8_t* channel) const {
   return false;
 }
 
-void Parser::end_body(uint8_t byte) {
-  if (byte == '*') {
-    body_xor_ = static_cast<uint8_t>(xor_ ^ '*');
-    sum_ = 0;
-    sum_digits_ = 0;
-    st_ = St::Sum;
-  } else {
-    finish_frame();
-  }
-}
-
-void Parser::finish_frame() {
-  frames_[count_++] = cur_;
-  st_ = St::Between;
+void Parser::too_long() {
+  // The 256th byte: an error in the 255 before it comes first, else the line is too long.
+  bool open = false;
+  uint8_t n = 0;
+  const Error e = parse(kMaxLineBytes, &open, &n);
+  error_ = e != Error::None ? e : Error::Length;
+  overlong_ = true;
 }
 
 Parser::Result Parser::end_line() {
   // Every LF is a fresh start.
   Result r;
-  if (st_ == St::Discard) {
-    r = Result::Failed;
-  } else if (st_ != St::Between && st_ != St::AfterCr) {
-    error_ = Error::Syntax;  // LF inside a frame
+  Error e;
+  uint8_t n = 0;
+  if (overlong_) {
+    e = error_;
+  } else {
+    bool open = false;
+    e = parse(length_, &open, &n);
+    if (e == Error::None && open) e = Error::Syntax;  // LF inside a frame
+    if (e != Error::None) n = 0;
+  }
+  if (e != Error::None) {
     r = Result::Failed;
   } else {
-    r = count_ == 0 ? Result::Empty : Result::Batch;
+    r = n == 0 ? Result::Empty : Result::Batch;
   }
-  done_error_ = r == Result::Failed ? error_ : Error::None;
-  done_count_ = r == Result::Batch ? count_ : 0;
-  reset_line();
+  done_error_ = e;
+  done_count_ = n;
+  length_ = 0;
+  overlong_ = false;
+  error_ = Error::None;
   return r;
 }
 
-uint8_t Parser::digit_room(St st) {
-  switch (st) {
-    case St::Id: return 2;
-    case St::AngleInt: return 3;
-    case St::Speed: return 4;
-    case St::DetachId: return 2;
-    case St::Millis: return 5;
-    default: return 0;
-  }
-}
-
-// Every byte but feed()'s fast one: numbers are 16-bit, and the checksum XOR is one unconditional
-// store (the body's value is taken at '*').
-inline Parser::Result Parser::step(uint8_t c) {
-  if (c == '\n') return end_line();
-  const St st = st_;
-  if (st == St::Discard) return Result::Pending;
-  if (length_ == kMaxLineBytes) {
-    fail(Error::Length);
-    return Result::Pending;
-  }
-  ++length_;
-  xor_ = static_cast<uint8_t>(xor_ ^ c);
-  const uint8_t d = static_cast<uint8_t>(c - '0');
-
-  switch (st) {
-    case St::Id:
+// One pass over the line, the grammar of docs/protocol.md as code: where the code is says where in a
+// frame the byte is. Every rule that refuses a byte jumps to `syntax`, which tells a real byte (SYNTAX)
+// from the sentinel after the line (the line ends inside a frame). The number of digits a field may
+// have is the number of digit reads before its terminator is required, so an extra digit fails the
+// terminator test at the byte where a per-byte parser fails it.
+Error Parser::parse(uint8_t n, bool* open, uint8_t* n_frames) {
+  uint8_t* p = buf_;
+  const uint8_t* const end = buf_ + n;
+  buf_[n] = '\n';  // the sentinel: never in the line (the LF ends it), refused by every rule in a frame
+  uint8_t count = 0;
+  bool single = false;  // a status/version frame: nothing may follow it
+  Error err = Error::None;
+  for (;;) {
+    uint8_t c = *p++;
+    if (c == '<') {
+      if (single) goto syntax;
+      if (count >= kMaxFrames) {
+        err = Error::Full;
+        goto done;
+      }
+      const uint8_t* const body = p;
+      Frame f{FrameKind::Move, 0, 0, 0};
+      c = *p++;
+      uint8_t d = static_cast<uint8_t>(c - '0');
       if (d <= 9) {
-        if (++digits_ > 2) break;
-        num_ = static_cast<uint16_t>(num_ * 10u + d);
-        return Result::Pending;
-      }
-      if (c != ',') break;
-      if (!id_to_channel(static_cast<uint8_t>(num_), &cur_.channel)) {
-        fail(Error::Id);
-        return Result::Pending;
-      }
-      num_ = 0;
-      digits_ = 0;
-      st_ = St::AngleInt;
-      return Result::Pending;
-    case St::AngleInt:
-      if (d <= 9) {
-        if (++digits_ > 3) break;
-        num_ = static_cast<uint16_t>(num_ * 10u + d);
-        return Result::Pending;
-      }
-      if (digits_ == 0) break;
-      if (c == '.') {
-        st_ = St::AngleFrac;
-        return Result::Pending;
-      }
-      if (c != ',') break;
-      num_ = static_cast<uint16_t>(num_ * 10u);
-      goto angle_done;
-    case St::AngleFrac:
-      if (d > 9) break;
-      num_ = static_cast<uint16_t>(num_ * 10u + d);
-      st_ = St::AngleEnd;
-      return Result::Pending;
-    case St::AngleEnd:
-      if (c != ',') break;
-    angle_done:
-      if (num_ > kMaxAngleTenths) {
-        fail(Error::Range);
-        return Result::Pending;
-      }
-      cur_.value = num_;
-      num_ = 0;
-      digits_ = 0;
-      st_ = St::Speed;
-      return Result::Pending;
-    case St::Speed:
-      if (d <= 9) {
-        if (++digits_ > 4) break;
-        num_ = static_cast<uint16_t>(num_ * 10u + d);
-        return Result::Pending;
-      }
-      if ((c != '*' && c != '>') || digits_ == 0) break;
-      if (num_ > kMaxSpeed) {
-        fail(Error::Range);
-        return Result::Pending;
-      }
-      cur_.speed = num_;
-      end_body(c);
-      return Result::Pending;
-    case St::Between:
-      if (c == '<') {
-        if (single_on_line_) break;
-        if (count_ >= kMaxFrames) {
-          fail(Error::Full);
-          return Result::Pending;
+        // <id,angle[.d],speed
+        uint8_t id = d;
+        d = static_cast<uint8_t>(*p - '0');
+        if (d <= 9) {
+          id = static_cast<uint8_t>(id * 10u + d);
+          ++p;
         }
-        st_ = St::Head;
-        xor_ = 0;
-        cur_ = Frame{FrameKind::Move, 0, 0, 0};
-        num_ = 0;
-        digits_ = 0;
-        return Result::Pending;
-      }
-      if (is_wsp(c)) return Result::Pending;
-      if (c != '\r') break;
-      st_ = St::AfterCr;
-      return Result::Pending;
-    case St::AfterCr:
-      break;  // a CR is allowed only right before the LF
-    case St::Head:
-      if (d <= 9) {
-        cur_.kind = FrameKind::Move;
-        num_ = d;
-        digits_ = 1;
-        st_ = St::Id;
+        if (*p++ != ',') goto syntax;
+        if (!id_to_channel(id, &f.channel)) {
+          err = Error::Id;
+          goto done;
+        }
+        uint16_t v = 0;
+        uint8_t k = 0;
+        while ((d = static_cast<uint8_t>(*p - '0')) <= 9 && k < 3) {
+          v = static_cast<uint16_t>(v * 10u + d);
+          ++p;
+          ++k;
+        }
+        c = *p++;
+        if (k == 0) goto syntax;
+        if (c == '.') {
+          d = static_cast<uint8_t>(*p++ - '0');
+          if (d > 9) goto syntax;
+          v = static_cast<uint16_t>(v * 10u + d);
+          if (*p++ != ',') goto syntax;
+        } else if (c == ',') {
+          v = static_cast<uint16_t>(v * 10u);
+        } else {
+          goto syntax;
+        }
+        if (v > kMaxAngleTenths) {
+          err = Error::Range;
+          goto done;
+        }
+        f.value = v;
+        v = 0;
+        k = 0;
+        while ((d = static_cast<uint8_t>(*p - '0')) <= 9 && k < 4) {
+          v = static_cast<uint16_t>(v * 10u + d);
+          ++p;
+          ++k;
+        }
+        c = *p++;
+        if ((c != '*' && c != '>') || k == 0) goto syntax;
+        if (v > kMaxSpeed) {
+          err = Error::Range;
+          goto done;
+        }
+        f.speed = v;
       } else if (c == '?' || c == 'V') {
-        if (count_ != 0) break;  // status/version must be the only frame on the line
-        cur_.kind = c == '?' ? FrameKind::Status : FrameKind::Version;
-        single_on_line_ = true;
-        st_ = St::Single;
+        if (count != 0) goto syntax;  // status/version must be the only frame on the line
+        f.kind = c == '?' ? FrameKind::Status : FrameKind::Version;
+        single = true;
+        c = *p++;
+        if (c != '*' && c != '>') goto syntax;
       } else if (c == 'X') {
-        cur_.kind = FrameKind::DetachAll;
-        st_ = St::DetachHead;
+        f.kind = FrameKind::DetachAll;
+        c = *p++;
+        if (c == ',') {
+          f.kind = FrameKind::Detach;
+          uint8_t id = 0;
+          uint8_t k = 0;
+          while ((d = static_cast<uint8_t>(*p - '0')) <= 9 && k < 2) {
+            id = static_cast<uint8_t>(id * 10u + d);
+            ++p;
+            ++k;
+          }
+          c = *p++;
+          if ((c != '*' && c != '>') || k == 0) goto syntax;
+          if (!id_to_channel(id, &f.channel)) {
+            err = Error::Id;
+            goto done;
+          }
+        } else if (c != '*' && c != '>') {
+          goto syntax;
+        }
       } else if (c == 'W') {
-        cur_.kind = FrameKind::Watchdog;
-        st_ = St::WatchHead;
+        f.kind = FrameKind::Watchdog;
+        if (*p++ != ',') goto syntax;
+        uint32_t v = 0;
+        uint8_t k = 0;
+        while ((d = static_cast<uint8_t>(*p - '0')) <= 9 && k < 5) {
+          v = v * 10u + d;
+          ++p;
+          ++k;
+        }
+        c = *p++;
+        if ((c != '*' && c != '>') || k == 0) goto syntax;
+        if (v > kMaxMillis) {
+          err = Error::Range;
+          goto done;
+        }
+        f.value = static_cast<uint16_t>(v);
       } else {
-        break;
+        goto syntax;
       }
-      return Result::Pending;
-    case St::Single:
-      if (c != '*' && c != '>') break;
-      end_body(c);
-      return Result::Pending;
-    case St::DetachHead:
-      if (c == ',') {
-        cur_.kind = FrameKind::Detach;
-        num_ = 0;
-        digits_ = 0;
-        st_ = St::DetachId;
-        return Result::Pending;
+      if (c == '*') {
+        // two hex digits, the XOR of the bytes between '<' and '*', then '>'
+        uint8_t x = 0;
+        for (const uint8_t* q = body; q != p - 1; ++q) x = static_cast<uint8_t>(x ^ *q);
+        const uint8_t h1 = hex(*p++);
+        if (h1 == 0xFF) goto syntax;
+        const uint8_t h2 = hex(*p++);
+        if (h2 == 0xFF) goto syntax;
+        if (*p++ != '>') goto syntax;
+        if (static_cast<uint8_t>((h1 << 4) | h2) != x) {
+          err = Error::Checksum;
+          goto done;
+        }
       }
-      if (c != '*' && c != '>') break;
-      end_body(c);
-      return Result::Pending;
-    case St::DetachId:
-      if (d <= 9) {
-        if (++digits_ > 2) break;
-        num_ = static_cast<uint16_t>(num_ * 10u + d);
-        return Result::Pending;
-      }
-      if ((c != '*' && c != '>') || digits_ == 0) break;
-      if (!id_to_channel(static_cast<uint8_t>(num_), &cur_.channel)) {
-        fail(Error::Id);
-        return Result::Pending;
-      }
-      end_body(c);
-      return Result::Pending;
-    case St::WatchHead:
-      if (c != ',') break;
-      num_ = 0;
-      digits_ = 0;
-      st_ = St::Millis;
-      return Result::Pending;
-    case St::Millis:
-      if (d <= 9) {
-        if (++digits_ > 5) break;
-        num_ = num_ > kSaturateAbove ? 0xFFFFu : static_cast<uint16_t>(num_ * 10u + d);
-        return Result::Pending;
-      }
-      if ((c != '*' && c != '>') || digits_ == 0) break;
-      if (num_ > kMaxMillis) {
-        fail(Error::Range);
-        return Result::Pending;
-      }
-      cur_.value = num_;
-      end_body(c);
-      return Result::Pending;
-    case St::Sum:
-      if (sum_digits_ < 2) {
-        const uint8_t h = hex(c);
-        if (h == 0xFF) break;
-        sum_ = static_cast<uint8_t>((sum_ << 4) | h);
-        ++sum_digits_;
-        return Result::Pending;
-      }
-      if (c != '>') break;
-      if (sum_ != body_xor_) {
-        fail(Error::Checksum);
-        return Result::Pending;
-      }
-      finish_frame();
-      return Result::Pending;
-    case St::Discard:
-      return Result::Pending;
+      frames_[count++] = f;
+    } else if (c == ' ' || c == '\t') {
+      continue;
+    } else if (c == '\r') {
+      if (p != end) goto syntax;  // a CR is allowed only right before the LF (p: the real byte after it)
+      goto done;
+    } else if (p > end) {
+      goto done;  // the sentinel, outside a frame
+    } else {
+      goto syntax;
+    }
   }
-  fail(Error::Syntax);  // every `break` above: a byte the grammar does not allow here
-  return Result::Pending;
-}
-
-Parser::Result Parser::feed_slow(uint8_t c) {
-  const Result r = step(c);
-  digit_room_ = digit_room(st_);
-  return r;
+syntax:
+  if (p > end) {
+    *open = true;
+  } else {
+    err = Error::Syntax;
+  }
+done:
+  *n_frames = count;
+  return err;
 }
 
 uint8_t format_uint(char* buf, uint16_t v) {

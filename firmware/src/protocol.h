@@ -1,6 +1,8 @@
-// Streaming parser of the telearm serial protocol v1 (docs/protocol.md), one byte at a time.
-// Portable C++ (no AVR headers). It stages the frames of one line; the caller applies them at the LF
-// only when the whole line was valid (a line is a batch).
+// Parser of the telearm serial protocol v1 (docs/protocol.md). Portable C++ (no AVR headers).
+// Bytes are fed one at a time, but a line is a batch (its frames are applied together at its LF, and only
+// when all of it was valid), so the parser only stores each byte and reads the whole line in one pass at
+// its LF: a store a byte, and one tight pass with the state in registers, costs less on the AVR than a
+// state machine stepped per byte (a call, a dispatch and a dozen member loads and stores a byte).
 #pragma once
 #include <stdint.h>
 
@@ -29,87 +31,43 @@ class Parser {
   Parser(const uint8_t* ids, uint8_t n_ids);
 
   // Feed one byte. Returns Pending until an LF arrives; then Empty (blank line: no reply),
-  // Batch (frames() holds count() valid frames) or Failed (error() names the first fault).
-  // Inline for the most common byte, a digit inside a number field that has room for it (the same
-  // steps feed_slow() takes for it); every other byte goes to feed_slow().
+  // Batch (frames() holds count() valid frames) or Failed (error() names the first fault in byte order).
+  // Inline: every byte but the LF is one store.
   Result feed(uint8_t c) {
-    const uint8_t d = static_cast<uint8_t>(c - '0');
-    if (d <= 9 && digits_ < digit_room_ && length_ != kMaxLineBytes) {
-      ++length_;
-      xor_ = static_cast<uint8_t>(xor_ ^ c);
-      ++digits_;
-      // only millis (5 digits) can pass kSaturateAbove before a digit: it saturates, still RANGE
-      num_ = num_ > kSaturateAbove ? static_cast<uint16_t>(0xFFFFu) : static_cast<uint16_t>(num_ * 10u + d);
-      return Result::Pending;
+    if (c == '\n') return end_line();
+    if (length_ < kMaxLineBytes) {
+      buf_[length_++] = c;
+    } else if (!overlong_) {
+      too_long();
     }
-    return feed_slow(c);
+    return Result::Pending;
   }
 
-  // The result of the line that the last LF ended (valid until the next line stages a frame).
+  // The result of the line that the last LF ended (valid until the next LF).
   const Frame* frames() const { return frames_; }
   uint8_t count() const { return done_count_; }
   Error error() const { return done_error_; }
 
  private:
-  static constexpr uint16_t kSaturateAbove = 6500;  // > 6500 before a digit: > 65009, above 60000
-
-  enum class St : uint8_t {
-    Between,       // outside a frame
-    AfterCr,       // a CR outside a frame: only LF may follow
-    Head,          // just after '<'
-    Id,            // move id digits
-    AngleInt,      // angle integer digits
-    AngleFrac,     // after '.', expecting the one decimal
-    AngleEnd,      // after the decimal, expecting ','
-    Speed,         // speed digits
-    Single,        // after '?' or 'V': expecting '*' or '>'
-    DetachHead,    // after 'X': ',' '*' or '>'
-    DetachId,      // detach id digits
-    WatchHead,     // after 'W': expecting ','
-    Millis,        // watchdog digits
-    Sum,           // checksum hex digits
-    Discard,       // error seen: skip to LF
-  };
-
-  Result feed_slow(uint8_t c);
-  inline Result step(uint8_t c) __attribute__((always_inline));
-  // How many digits the number field of state `st` holds (0: not a number field).
-  static uint8_t digit_room(St st);
-  void reset_line();
-  Result end_line();
-  void fail(Error e) {
-    error_ = e;
-    st_ = St::Discard;
-  }
+  // Reads buf_[0, n) into frames_ (*n_frames of them): the first error in byte order, or None. *open:
+  // the bytes end inside a frame (no error there yet: an LF makes it SYNTAX, a 256th byte LENGTH).
+  Error parse(uint8_t n, bool* open, uint8_t* n_frames);
   bool id_to_channel(uint8_t id, uint8_t* channel) const;
-  // The body ended with '*' (a checksum follows) or '>' (the frame ends).
-  void end_body(uint8_t byte);
-  void finish_frame();
+  void too_long();
+  Result end_line();
 
-  // per-byte state first (small offsets from `this` on the AVR), the staged frames last
-  St st_;
-  uint8_t digit_room_;  // digit_room(st_)
-  uint8_t digits_;   // how many digits the current number field has
-  uint8_t length_;  // bytes of the current line before its LF (at most kMaxLineBytes)
-  uint8_t xor_;      // XOR of every byte since the frame's '<' (body, then '*' and checksum digits)
-  uint16_t num_;     // digits of the current number field (millis saturate at 65535)
+  uint8_t length_;  // bytes of the current line in buf_ (at most kMaxLineBytes)
+  bool overlong_;   // a 256th byte came: the line's error is in error_
+  Error error_;
 
   const uint8_t* ids_;
   uint8_t n_ids_;
 
-  uint8_t count_;  // frames staged on the current line
-  Error error_;    // first error of the current line
   uint8_t done_count_;
   Error done_error_;
-  bool single_on_line_;  // a status/version frame is staged
-
-  // the frame being parsed
-  Frame cur_;
-  uint8_t body_xor_; // XOR of the body, taken at '*'
-  uint8_t sum_;      // checksum as received
-  uint8_t sum_digits_;
 
   Frame frames_[kMaxFrames];
+  uint8_t buf_[kMaxLineBytes + 1];  // the line, and a sentinel after it that no rule accepts
 };
 
 // Small formatting helpers shared by the firmware and tests: they write into buf and return the

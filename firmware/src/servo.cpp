@@ -24,11 +24,14 @@ constexpr uint16_t kNoRise = 0xFFFF;
 // plus one tick: an edge lands up to ~4 cycles after its tick (the ISR's spin on the compare flag)
 constexpr uint16_t kMinPeriodTicks = static_cast<uint16_t>(config::kMinPeriodUs * 2u + 1u);
 // From the moment main takes back a frame to rebuild it (or to start it early) to that frame's start:
-// stepping the ramps and publishing twice (~11 000 cycles = 5 500 ticks) plus the ISR's lead.
-constexpr uint16_t kEarlyBudgetTicks = 6000;
+// stepping the ramps and publishing twice (~5 000 cycles = 2 500 ticks, bench/firmware.py) plus the
+// ISR's lead, with room for the interrupts that land in it.
+constexpr uint16_t kEarlyBudgetTicks = 3200;
 
 struct Schedule {
   uint8_t n;          // events, >= 1 (event 0 is the frame start)
+  uint8_t mask;       // the attached channels it was built for: the events' ports and store slots
+  bool built;         // publish() has filled ev[] for `mask`
   uint16_t length;    // frame length in ticks when nothing comes sooner (the idle period, or longer)
   uint16_t min_after; // least ticks from the start of the frame before it (the active one when this
                       // was built) so that no channel pulses twice within kMinPeriodTicks
@@ -99,6 +102,9 @@ void init() {
   }
   Schedule& s = sched[0];
   s.n = 1;
+  s.mask = 0;
+  s.built = true;
+  sched[1].built = false;
   s.length = kFrameTicks;
   s.min_after = 0;
   s.slot_b = 0;
@@ -142,9 +148,14 @@ void publish(const uint16_t* ticks, uint8_t attached_mask) {
   uint8_t n = 0;
   uint16_t at = 0;
   bool slot_b = false;
+  // Which port each event stores to depends only on the attached channels: when they are the ones this
+  // schedule was last built for, only the times change (the common case: a line moves, nothing attaches).
+  const bool same = back->built && back->mask == attached_mask;
   back->ev[0].at = 0;
-  set_none(back->ev[0], false);
-  set_none(back->ev[0], true);
+  if (!same) {
+    set_none(back->ev[0], false);
+    set_none(back->ev[0], true);
+  }
   // The frame on the pins (or the last one, between frames): its rises decide how soon this one may
   // start. The ISR swaps `active` only when `ready`, which is false while this runs.
   const Schedule* prev = active;
@@ -168,13 +179,15 @@ void publish(const uint16_t* ticks, uint8_t attached_mask) {
       if (need > static_cast<int32_t>(min_after)) min_after = static_cast<uint16_t>(need);
     }
     // the event where this pulse rises: event n (the frame start, or the previous pulse's fall)
-    set_edge(back->ev[n], slot_b, ch, true);
+    if (!same) set_edge(back->ev[n], slot_b, ch, true);
     at = static_cast<uint16_t>(at + ticks[ch]);
     ++n;
     back->ev[n].at = at;
-    set_none(back->ev[n], false);
-    set_none(back->ev[n], true);
-    set_edge(back->ev[n], slot_b, ch, false);  // falls in the same store slot it rose in
+    if (!same) {
+      set_none(back->ev[n], false);
+      set_none(back->ev[n], true);
+      set_edge(back->ev[n], slot_b, ch, false);  // falls in the same store slot it rose in
+    }
     slot_b = !slot_b;
   }
   back->n = static_cast<uint8_t>(n + 1);
@@ -185,12 +198,27 @@ void publish(const uint16_t* ticks, uint8_t attached_mask) {
   const uint16_t prev_end = static_cast<uint16_t>(prev->ev[prev->n - 1].at + kTailTicks);
   back->min_after = min_after > prev_end ? min_after : prev_end;
   back->slot_b = slot_b_mask;
+  back->mask = attached_mask;
+  back->built = true;
   ready = true;  // volatile store after the plain stores above: the ISR sees a complete schedule
 }
 
 namespace {
-// The gap `g` in whole ms for the ramps: a gap start_early() set is whole ms, the regular one is 20.
-uint8_t gap_ms(uint16_t g) { return g >= kFrameTicks ? kFrameMs : static_cast<uint8_t>(g / 2000u); }
+constexpr uint16_t kTicksPerMs = 2000;
+// ceil(t / 2000) for t < 65536, by counting (at most 33 steps) instead of libgcc's __udivmodhi4/si4.
+uint8_t ceil_ms(uint16_t t) {
+  uint8_t ms = 0;
+  for (uint16_t at = 0; at < t && ms < 33; at = static_cast<uint16_t>(at + kTicksPerMs)) ++ms;
+  return ms;
+}
+// The gap `g` in whole ms (rounded down) for the ramps: a gap start_early() set is whole ms, the regular
+// one is 20.
+uint8_t gap_ms(uint16_t g) {
+  if (g >= kFrameTicks) return kFrameMs;
+  uint8_t ms = 0;
+  for (uint16_t left = g; left >= kTicksPerMs; left = static_cast<uint16_t>(left - kTicksPerMs)) ++ms;
+  return ms;
+}
 }  // namespace
 
 uint8_t early_ms() {
@@ -204,7 +232,7 @@ uint8_t early_ms() {
   uint32_t soonest = static_cast<uint32_t>(elapsed) + kEarlyBudgetTicks;
   if (soonest < kMinPeriodTicks) soonest = kMinPeriodTicks;
   if (soonest >= planned) return gap_ms(planned);  // the start already planned is the soonest
-  return static_cast<uint8_t>((soonest + 1999u) / 2000u);
+  return ceil_ms(static_cast<uint16_t>(soonest));  // soonest < planned, a uint16
 }
 
 uint8_t start_early(uint8_t ms) {
@@ -213,8 +241,8 @@ uint8_t start_early(uint8_t ms) {
     planned_ms = gap_ms(gap);
     if (!ready || ms >= planned_ms) break;  // taken already, or nothing sooner to plan
     const Schedule* back = active == &sched[0] ? &sched[1] : &sched[0];
-    uint16_t g = static_cast<uint16_t>(ms * 2000u);
-    if (g < back->min_after) g = static_cast<uint16_t>((back->min_after + 1999u) / 2000u * 2000u);
+    uint16_t g = static_cast<uint16_t>(ms * kTicksPerMs);
+    if (g < back->min_after) g = static_cast<uint16_t>(ceil_ms(back->min_after) * kTicksPerMs);
     const uint16_t elapsed = static_cast<uint16_t>(TCNT1 - frame_start);
     if (g >= gap || static_cast<uint32_t>(elapsed) + kLeadTicks + 32u >= g) break;  // keep the plan
     gap = g;
