@@ -57,7 +57,14 @@ class ChannelLimits {
 };
 
 // 16 x 16 -> 32: the AVR's MUL-based __umulhisi3, not a 32 x 32 __mulsi3.
-inline uint32_t mul16(uint16_t a, uint16_t b) { return static_cast<uint32_t>(a) * static_cast<uint32_t>(b); }
+inline uint32_t mul16(uint16_t a, uint16_t b) {
+#if defined(__AVR__)
+  // An empty asm pins both to 16-bit registers: avr-gcc 5.4 otherwise folds a truncated 32-bit operand
+  // back into a 32 x 32 __mulsi3 (the profile showed two a pulse).
+  asm("" : "+r"(a), "+r"(b));
+#endif
+  return static_cast<uint32_t>(a) * static_cast<uint32_t>(b);
+}
 
 inline uint16_t scaled_offset(uint32_t mdeg, uint32_t scale) {
   // mdeg * scale < 2^48: split mdeg = mh * 2^16 + ml (mh <= 2) and scale = sh * 2^16 + sl, and keep

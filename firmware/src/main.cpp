@@ -103,12 +103,17 @@ int main() {
         publish();
       }
     }
-    if (uart::take_overflow()) {
-      // Bytes were lost: spoil the current line (ERR SYNTAX at its LF) rather than act on part of it.
-      controller.feed(0, 0);
-    }
-    uint8_t c;
-    if (uart::read(&c)) {
+    // Drain up to kDrain received bytes before the frame and the watchdogs are looked at again: those
+    // looks cost calls, and at 1 Mbaud a byte is 160 cycles. kDrain bytes and a line's LF take well under
+    // the 3 ms a frame gives main (and the 250 ms hardware watchdog).
+    constexpr uint8_t kDrain = 64;
+    for (uint8_t k = 0; k < kDrain; ++k) {
+      if (uart::take_overflow()) {
+        // Bytes were lost: spoil the current line (ERR SYNTAX at its LF) rather than act on part of it.
+        controller.feed(0, 0);
+      }
+      uint8_t c;
+      if (!uart::read(&c)) break;
 #if defined(TELEARM_TEST_HANG) && TELEARM_TEST_HANG
       // Test build only (build/telearm-fw-hang.elf): BEL hangs the main loop, with interrupts still
       // running, so the simavr tests can see the hardware watchdog reset a hung program.

@@ -17,17 +17,19 @@ constexpr uint32_t kErrorPermille =
     (kActualBaud > config::kBaud ? kActualBaud - config::kBaud : config::kBaud - kActualBaud) * 1000u / config::kBaud;
 static_assert(kErrorPermille <= 25, "config.h kBaud: more than 2.5 % off at 16 MHz with U2X");
 
-// 256-byte rings: indices wrap in uint8_t arithmetic. The RX ring holds what arrives while the main
-// loop applies a line (~10 000 cycles: 60 bytes at 1 Mbaud).
-uint8_t rx_buf[256];
-volatile uint8_t rx_head;  // written by the ISR
-volatile uint8_t rx_tail;  // written by main
-volatile bool rx_overflow;
-
 uint8_t tx_buf[256];  // full uint8_t range: head/tail wrap naturally
 volatile uint8_t tx_head;  // written by main
 volatile uint8_t tx_tail;  // written by the ISR
 }  // namespace
+
+// 256-byte rings: indices wrap in uint8_t arithmetic. The RX ring holds what arrives while the main
+// loop applies a line (~12 000 cycles: 70 bytes at 1 Mbaud).
+namespace rx {
+uint8_t buf[256];
+volatile uint8_t head;
+volatile uint8_t tail;
+volatile bool overflow;
+}  // namespace rx
 
 void init() {
   UCSR0A = _BV(U2X0);  // before UBRR0: simavr computes its byte time when UBRR0L is written
@@ -35,20 +37,6 @@ void init() {
   UBRR0L = static_cast<uint8_t>(kUbrr);
   UCSR0C = _BV(UCSZ01) | _BV(UCSZ00);  // 8N1
   UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
-}
-
-bool read(uint8_t* byte) {
-  uint8_t t = rx_tail;
-  if (t == rx_head) return false;
-  *byte = rx_buf[t];
-  rx_tail = static_cast<uint8_t>(t + 1);
-  return true;
-}
-
-bool take_overflow() {
-  if (!rx_overflow) return false;
-  rx_overflow = false;
-  return true;
 }
 
 void write(const char* s, uint8_t n) {
@@ -69,14 +57,14 @@ using namespace telearm::uart;
 
 ISR(USART_RX_vect) {
   uint8_t c = UDR0;
-  uint8_t h = rx_head;
+  uint8_t h = rx::head;
   uint8_t next = static_cast<uint8_t>(h + 1);
-  if (next == rx_tail) {
-    rx_overflow = true;
+  if (next == rx::tail) {
+    rx::overflow = true;
     return;
   }
-  rx_buf[h] = c;
-  rx_head = next;
+  rx::buf[h] = c;
+  rx::head = next;
 }
 
 ISR(USART_UDRE_vect) {

@@ -7,10 +7,30 @@ namespace telearm {
 namespace uart {
 
 void init();
+
+// The RX ring (uart.cpp), here so that read() and take_overflow() inline into the main loop: at 1 Mbaud a
+// byte is 160 cycles, and a call each costs a tenth of that.
+namespace rx {
+extern uint8_t buf[256];
+extern volatile uint8_t head;  // written by the ISR
+extern volatile uint8_t tail;  // written by main
+extern volatile bool overflow;
+}  // namespace rx
+
 // Next received byte, if any.
-bool read(uint8_t* byte);
+inline bool read(uint8_t* byte) {
+  const uint8_t t = rx::tail;
+  if (t == rx::head) return false;
+  *byte = rx::buf[t];
+  rx::tail = static_cast<uint8_t>(t + 1);
+  return true;
+}
 // True (once) if the RX ring overflowed and bytes were lost since the last call.
-bool take_overflow();
+inline bool take_overflow() {
+  if (!rx::overflow) return false;
+  rx::overflow = false;
+  return true;
+}
 // Queue bytes for sending; waits (kicking the hardware watchdog) only while the TX ring is full.
 void write(const char* s, uint8_t n);
 
