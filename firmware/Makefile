@@ -29,7 +29,7 @@ AVRFLAGS := -mmcu=$(MCU) -DF_CPU=$(F_CPU) $(AVROPT) -std=gnu++14 -Wall -Wextra -
             -fshort-enums
 AVRLDFLAGS := -mmcu=$(MCU) -Wl,--gc-sections
 
-FW_SRCS  := main.cpp uart.cpp servo.cpp hw_watchdog.cpp protocol.cpp limits.cpp ramp.cpp controller.cpp
+FW_SRCS  := main.cpp uart.cpp servo.cpp hw_watchdog.cpp protocol.cpp limits.cpp controller.cpp
 FW_HDRS  := $(wildcard $(SRC)/*.h)
 
 # CI=true, CI=1, CI=yes...: strict; unset, empty, 0 or false: a missing tool is a friendly skip.
@@ -102,7 +102,7 @@ $(BUILD)/fuzz_parser: fuzz/fuzz_parser.cpp fuzz/reference/protocol_v0.cpp fuzz/r
 	@mkdir -p $(BUILD)
 	$(CLANGXX) -std=c++14 -g -O1 -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
 	  -I$(SRC) fuzz/fuzz_parser.cpp fuzz/reference/protocol_v0.cpp $(SRC)/protocol.cpp $(SRC)/limits.cpp \
-	  $(SRC)/ramp.cpp $(SRC)/controller.cpp -o $@
+	  $(SRC)/controller.cpp -o $@
 
 # bounded run: new inputs go to build/fuzz-corpus, the checked-in seeds in fuzz/corpus stay as they are
 fuzz-check:

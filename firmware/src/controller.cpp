@@ -3,6 +3,7 @@
 namespace telearm {
 
 static_assert(config::kChannels <= 8, "attached_ is one byte");
+static_assert(Parser::kMaxFrames < 20, "reply_ok writes at most two digits");
 
 namespace {
 uint8_t copy(char* dst, const char* src) {
@@ -127,9 +128,14 @@ void Controller::recompute(uint8_t ms) {
 }
 
 void Controller::reply_ok(uint8_t n) {
-  char buf[8];
-  uint8_t k = copy(buf, "OK ");
-  k = static_cast<uint8_t>(k + format_uint(buf + k, n));
+  // n <= 16 (a line's frames): one or two digits without format_uint's divisions, at every line
+  char buf[6] = {'O', 'K', ' '};
+  uint8_t k = 3;
+  if (n >= 10) {
+    buf[k++] = '1';
+    n = static_cast<uint8_t>(n - 10);
+  }
+  buf[k++] = static_cast<char>('0' + n);
   buf[k++] = '\n';
   write_(ctx_, buf, k);
 }

@@ -18,14 +18,14 @@ void write_reply(void*, const char* s, uint8_t n) { uart::write(s, n); }
 
 Controller controller(&write_reply, nullptr);
 
-void publish() {
+void publish(uint16_t gap_ticks = 0) {
   uint16_t ticks[config::kChannels];
   const uint8_t mask = controller.attached_mask();
   uint8_t bits = mask;
   for (uint8_t ch = 0; ch < config::kChannels; ++ch, bits = static_cast<uint8_t>(bits >> 1)) {
     ticks[ch] = (bits & 1u) ? controller.next_pulse_ticks(ch) : 0;  // detached: no pulse, no map
   }
-  servo::publish(ticks, mask);
+  servo::publish(ticks, mask, gap_ticks);
 }
 
 // A line changed the outputs after the frame on the pins was taken: the next one starts early.
@@ -35,20 +35,29 @@ bool early_pending = false;
 void publish_early() {
   const uint8_t ms = servo::early_ms();
   controller.recompute(ms);
-  publish();
+  publish(static_cast<uint16_t>(ms * 2000u));
   const uint8_t planned = servo::start_early(ms);
-  // A pulse moved earlier in its frame, so the frame starts later than the ramps were stepped for:
-  // step them again (jumps and ramps at rest do not care how long a frame is).
+  // The frame starts later than the ramps were stepped for (the frame before it ends late, or the
+  // timer took the plan first): step them again (jumps and ramps at rest do not care how long a frame
+  // is). A later start than the delays were built for only spaces the pulses more.
   if (planned != ms && controller.ramping() && servo::retract()) {
     controller.recompute(planned);
-    publish();
+    publish(static_cast<uint16_t>(planned * 2000u));
     servo::start_early(planned);
   }
 }
 
-// The outputs changed: rebuild the published frame if the timer has not taken it yet, and start it
-// early. If it has, the "taken" branch of the main loop does so with the frame after it.
-void outputs_changed() {
+// A line changed the outputs and the frame has not been rebuilt for them yet: the main loop does that
+// once it has read every byte waiting (a stream of lines faster than frames rebuilds once for the last
+// of them, not once a line), or the "taken" branch does it with the next frame.
+bool rebuild_pending = false;
+
+void outputs_changed() { rebuild_pending = true; }
+
+// Rebuild the published frame if the timer has not taken it yet, and start it early. If it has, the
+// "taken" branch of the main loop does so with the frame after it.
+void rebuild() {
+  rebuild_pending = false;
   if (servo::retract()) {
     publish_early();
   } else {
@@ -78,6 +87,22 @@ void busy_pin_init() {
   else DDRD |= m;
 }
 
+// Bytes were lost: spoil the current line (ERR SYNTAX at its LF) rather than act on part of it.
+void spoil_line() { controller.feed(0, 0); }
+
+// One received byte into the controller, the busy pin high while it is parsed/applied.
+inline void byte_in(uint8_t c) {
+#if defined(TELEARM_TEST_HANG) && TELEARM_TEST_HANG
+  // Test build only (build/telearm-fw-hang.elf): BEL hangs the main loop, with interrupts still
+  // running, so the simavr tests can see the hardware watchdog reset a hung program.
+  if (c == 0x07) for (;;) {}
+#endif
+  busy(true);
+  uint32_t now = c == '\n' ? servo::now_ms() : 0;  // the controller reads the clock only at LF
+  if (controller.feed(c, now)) outputs_changed();
+  busy(false);
+}
+
 }  // namespace
 
 int main() {
@@ -96,8 +121,9 @@ int main() {
       seen = taken;
       controller.advance();
       if (controller.poll(servo::now_ms())) controller.recompute();  // command watchdog: hold or detach
-      if (early_pending) {
+      if (early_pending || rebuild_pending) {
         early_pending = false;
+        rebuild_pending = false;
         publish_early();
       } else {
         publish();
@@ -107,22 +133,42 @@ int main() {
     // looks cost calls, and at 1 Mbaud a byte is 160 cycles. kDrain bytes and a line's LF take well under
     // the 3 ms a frame gives main (and the 250 ms hardware watchdog).
     constexpr uint8_t kDrain = 64;
-    for (uint8_t k = 0; k < kDrain; ++k) {
-      if (uart::take_overflow()) {
-        // Bytes were lost: spoil the current line (ERR SYNTAX at its LF) rather than act on part of it.
-        controller.feed(0, 0);
-      }
+    uint8_t k = 0;
+    for (; k < kDrain; ++k) {
+      if (uart::take_overflow()) spoil_line();
       uint8_t c;
       if (!uart::read(&c)) break;
-#if defined(TELEARM_TEST_HANG) && TELEARM_TEST_HANG
-      // Test build only (build/telearm-fw-hang.elf): BEL hangs the main loop, with interrupts still
-      // running, so the simavr tests can see the hardware watchdog reset a hung program.
-      if (c == 0x07) for (;;) {}
-#endif
-      busy(true);
-      uint32_t now = c == '\n' ? servo::now_ms() : 0;  // the controller reads the clock only at LF
-      if (controller.feed(c, now)) outputs_changed();
-      busy(false);
+      byte_in(c);
     }
+    if (k == kDrain) continue;
+    if (rebuild_pending) {  // every byte waiting is read: now the frame, as part of the line's work
+      busy(true);
+      rebuild();
+      busy(false);
+      continue;
+    }
+    if (!uart::rx_interrupt_off()) continue;
+    // The ring is empty: read the UART directly for a while (uart.h: a third of a 1 Mbaud byte saved),
+    // until kDrain bytes, kPollSpins looks without a byte (~100 us) or an LF, which turns the interrupt
+    // back on first so that the ring takes what arrives during its work.
+    constexpr uint8_t kPollSpins = 200;
+    uint8_t n = 0;
+    for (uint8_t spins = 0; spins < kPollSpins && n < kDrain;) {
+      uint8_t c;
+      bool lost;
+      if (!uart::poll(&c, &lost)) {
+        ++spins;
+        continue;
+      }
+      ++n;
+      if (lost) spoil_line();
+      if (c == '\n') {
+        uart::rx_interrupt_on();
+        byte_in(c);
+        break;
+      }
+      byte_in(c);
+    }
+    uart::rx_interrupt_on();
   }
 }

@@ -33,6 +33,12 @@ Parser::Parser(const uint8_t* ids, uint8_t n_ids)
       done_error_(Error::None) {}
 
 bool Parser::id_to_channel(uint8_t id, uint8_t* channel) const {
+  // ids 1..n on channels 0..n-1 (config.h's table, and most robots'): one look, else the search
+  const uint8_t guess = static_cast<uint8_t>(id - 1u);
+  if (guess < n_ids_ && ids_[guess] == id) {
+    *channel = guess;
+    return true;
+  }
   for (uint8_t i = 0; i < n_ids_; ++i) {
     if (ids_[i] == id) {
       *channel = i;

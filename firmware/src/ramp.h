@@ -17,7 +17,13 @@ struct Ramp {
   uint16_t speed = 0;   // deg/s; 0 = jump
 
   // Position `ms` milliseconds (one 20 ms frame by default) after `from`: s deg/s is s mdeg a ms.
-  uint32_t step(uint32_t from, uint8_t ms = kFrameMs) const;
+  uint32_t step(uint32_t from, uint8_t ms = kFrameMs) const {  // inline: 8 of them a frame and a line
+    if (speed == 0) return target;
+    // speed <= 1000 (the protocol's maximum) and ms <= 20, so a step (<= 20000 mdeg) is a 16-bit product
+    const uint16_t d = static_cast<uint16_t>(speed * ms);
+    if (from < target) return target - from > d ? from + d : target;
+    return from - target > d ? from - d : target;
+  }
   // The frame that held `next` went out: move on by one frame.
   void advance() {
     base = next;

@@ -11,12 +11,13 @@ namespace {
 
 constexpr uint16_t kLeadTicks = 32;   // wake 16 us before an edge
 constexpr uint16_t kTailTicks = 100;  // at least 50 us between the last fall and the next frame
+constexpr uint16_t kSplitTicks = 32;  // a delayed rise comes at least 16 us after the fall before it
 
 struct Event {
   uint16_t at;  // ticks from frame start
-  volatile uint8_t* pa;
+  uint8_t pa;  // data-space address of a port (all below 0x100): one byte, not a pointer's two
   uint8_t a_and, a_or;
-  volatile uint8_t* pb;
+  uint8_t pb;
   uint8_t b_and, b_or;
 };
 
@@ -31,16 +32,23 @@ constexpr uint16_t kEarlyBudgetTicks = 3200;
 struct Schedule {
   uint8_t n;          // events, >= 1 (event 0 is the frame start)
   uint8_t mask;       // the attached channels it was built for: the events' ports and store slots
-  bool built;         // publish() has filled ev[] for `mask`
+  uint8_t delayed;    // the channels whose rise is an event of its own (not the previous fall's)
+  bool built;         // publish() has filled ev[] for `mask` and `delayed`
   uint16_t length;    // frame length in ticks when nothing comes sooner (the idle period, or longer)
   uint16_t min_after; // least ticks from the start of the frame before it (the active one when this
-                      // was built) so that no channel pulses twice within kMinPeriodTicks
+                      // was built): its per-channel delays keep every channel kMinPeriodTicks apart
+                      // for that gap or a longer one, and it is past that frame's end
   uint16_t rise[config::kChannels];  // each channel's rise from frame start, kNoRise when it is idle
   uint8_t slot_b;                    // bit per channel: it rises in an event's second store (6 cycles on)
-  Event ev[config::kChannels + 1];
+  Event ev[2 * config::kChannels + 1];  // a rise and a fall a channel at most, and the frame start
 };
 
-uint8_t dummy_port;  // target of the stores an event does not need
+// Target of the stores an event does not need: GPIOR0, a general purpose I/O register no code uses (and
+// an address below 0x100 like the ports).
+constexpr uint8_t kDummyPort = 0x3E;
+static_assert(_SFR_MEM_ADDR(GPIOR0) == kDummyPort, "GPIOR0 moved");
+inline uint8_t addr(volatile uint8_t* p) { return static_cast<uint8_t>(reinterpret_cast<uintptr_t>(p)); }
+inline volatile uint8_t* reg(uint8_t a) { return reinterpret_cast<volatile uint8_t*>(static_cast<uintptr_t>(a)); }
 Schedule sched[2];
 Schedule* volatile active = &sched[0];
 volatile bool ready;
@@ -59,22 +67,22 @@ volatile uint8_t* ddr_reg(char p) { return p == 'B' ? &DDRB : (p == 'C' ? &DDRC 
 
 void set_none(Event& e, bool slot_b) {
   if (slot_b) {
-    e.pb = &dummy_port;
+    e.pb = kDummyPort;
     e.b_and = 0xFF;
     e.b_or = 0;
   } else {
-    e.pa = &dummy_port;
+    e.pa = kDummyPort;
     e.a_and = 0xFF;
     e.a_or = 0;
   }
 }
 
 // Each channel's port register and bit mask, looked up once in init(): publish() runs at every line.
-volatile uint8_t* ch_port[config::kChannels];
+uint8_t ch_port[config::kChannels];
 uint8_t ch_mask[config::kChannels];
 
 void set_edge(Event& e, bool slot_b, uint8_t ch, bool rise) {
-  volatile uint8_t* p = ch_port[ch];
+  const uint8_t p = ch_port[ch];
   const uint8_t m = ch_mask[ch];
   const uint8_t a = rise ? 0xFF : static_cast<uint8_t>(~m);
   const uint8_t o = rise ? m : 0;
@@ -95,7 +103,7 @@ void init() {
   for (uint8_t i = 0; i < config::kChannels; ++i) {
     const config::ChannelConfig& c = config::kChannelTable[i];
     uint8_t m = static_cast<uint8_t>(1u << c.bit);
-    ch_port[i] = port_reg(c.port);
+    ch_port[i] = addr(port_reg(c.port));
     ch_mask[i] = m;
     *port_reg(c.port) &= static_cast<uint8_t>(~m);
     *ddr_reg(c.port) |= m;
@@ -103,6 +111,7 @@ void init() {
   Schedule& s = sched[0];
   s.n = 1;
   s.mask = 0;
+  s.delayed = 0;
   s.built = true;
   sched[1].built = false;
   s.length = kFrameTicks;
@@ -143,24 +152,25 @@ bool retract() {
   return was;
 }
 
-void publish(const uint16_t* ticks, uint8_t attached_mask) {
+void publish(const uint16_t* ticks, uint8_t attached_mask, uint16_t gap_ticks) {
   Schedule* back = active == &sched[0] ? &sched[1] : &sched[0];
-  uint8_t n = 0;
+  // The frame on the pins (or the last one, between frames): its rises decide how soon each channel may
+  // pulse again. The ISR swaps `active` only when `ready`, which is false while this runs.
+  const Schedule* prev = active;
+  const uint16_t prev_end = static_cast<uint16_t>(prev->ev[prev->n - 1].at + kTailTicks);
+  if (gap_ticks == 0) {
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { gap_ticks = gap; }
+  }
+  // never before the previous frame's last fall + the tail
+  const uint16_t g = gap_ticks > prev_end ? gap_ticks : prev_end;
+
+  // Each channel rises as the one before it falls, unless that is within kMinPeriodTicks of its rise in
+  // the previous frame (g ticks before this one): then it alone waits, in a gap of its own, so that a
+  // frame started early for a line waits for no channel but the one that must.
   uint16_t at = 0;
   bool slot_b = false;
-  // Which port each event stores to depends only on the attached channels: when they are the ones this
-  // schedule was last built for, only the times change (the common case: a line moves, nothing attaches).
-  const bool same = back->built && back->mask == attached_mask;
-  back->ev[0].at = 0;
-  if (!same) {
-    set_none(back->ev[0], false);
-    set_none(back->ev[0], true);
-  }
-  // The frame on the pins (or the last one, between frames): its rises decide how soon this one may
-  // start. The ISR swaps `active` only when `ready`, which is false while this runs.
-  const Schedule* prev = active;
-  uint16_t min_after = 0;
   uint8_t slot_b_mask = 0;
+  uint8_t delayed = 0;
   uint8_t bits = attached_mask;
   uint8_t m = 1;  // 1 << ch
   for (uint8_t ch = 0; ch < config::kChannels;
@@ -169,36 +179,68 @@ void publish(const uint16_t* ticks, uint8_t attached_mask) {
       back->rise[ch] = kNoRise;
       continue;
     }
-    back->rise[ch] = at;
-    if (slot_b) slot_b_mask = static_cast<uint8_t>(slot_b_mask | m);
+    uint16_t r = at;
     if (prev->rise[ch] != kNoRise) {
-      // start - prev_start >= prev_rise + min_period - rise, one tick more when the rise moves from
-      // the second store slot to the first (6 cycles sooner)
-      const int32_t need = static_cast<int32_t>(prev->rise[ch]) + kMinPeriodTicks - at +
+      // g + r - prev_rise >= min_period, one tick more when the rise moves from the second store slot to
+      // the first (6 cycles sooner)
+      const int32_t need = static_cast<int32_t>(prev->rise[ch]) + kMinPeriodTicks - g +
                            ((prev->slot_b & m) && !slot_b ? 1 : 0);
-      if (need > static_cast<int32_t>(min_after)) min_after = static_cast<uint16_t>(need);
+      if (need > static_cast<int32_t>(r)) {
+        // an edge of its own, far enough after the fall before it for the ISR to wake for both
+        r = need > static_cast<int32_t>(at + kSplitTicks) ? static_cast<uint16_t>(need)
+                                                           : static_cast<uint16_t>(at + kSplitTicks);
+        delayed = static_cast<uint8_t>(delayed | m);
+      }
     }
-    // the event where this pulse rises: event n (the frame start, or the previous pulse's fall)
-    if (!same) set_edge(back->ev[n], slot_b, ch, true);
-    at = static_cast<uint16_t>(at + ticks[ch]);
-    ++n;
-    back->ev[n].at = at;
+    back->rise[ch] = r;
+    if (slot_b) slot_b_mask = static_cast<uint8_t>(slot_b_mask | m);
+    at = static_cast<uint16_t>(r + ticks[ch]);
+    slot_b = !slot_b;
+  }
+
+  // Which port each event stores to depends only on the attached and the delayed channels: when they are
+  // the ones this schedule was last built for, only the times change (the common case).
+  const bool same = back->built && back->mask == attached_mask && back->delayed == delayed;
+  uint8_t e = 0;
+  back->ev[0].at = 0;
+  if (!same) {
+    set_none(back->ev[0], false);
+    set_none(back->ev[0], true);
+  }
+  slot_b = false;
+  bits = attached_mask;
+  m = 1;
+  for (uint8_t ch = 0; ch < config::kChannels;
+       ++ch, bits = static_cast<uint8_t>(bits >> 1), m = static_cast<uint8_t>(m << 1)) {
+    if (!(bits & 1u)) continue;
+    const uint16_t r = back->rise[ch];
+    if (delayed & m) {
+      ++e;  // its rise is an event of its own
+      back->ev[e].at = r;
+      if (!same) {
+        set_none(back->ev[e], false);
+        set_none(back->ev[e], true);
+      }
+    }
+    // the event where this pulse rises: the frame start, the previous pulse's fall, or its own
+    if (!same) set_edge(back->ev[e], slot_b, ch, true);
+    ++e;
+    back->ev[e].at = static_cast<uint16_t>(r + ticks[ch]);
     if (!same) {
-      set_none(back->ev[n], false);
-      set_none(back->ev[n], true);
-      set_edge(back->ev[n], slot_b, ch, false);  // falls in the same store slot it rose in
+      set_none(back->ev[e], false);
+      set_none(back->ev[e], true);
+      set_edge(back->ev[e], slot_b, ch, false);  // falls in the same store slot it rose in
     }
     slot_b = !slot_b;
   }
-  back->n = static_cast<uint8_t>(n + 1);
+  back->n = static_cast<uint8_t>(e + 1);
   uint16_t len = kFrameTicks;
   if (static_cast<uint32_t>(at) + kTailTicks > len) len = static_cast<uint16_t>(at + kTailTicks);
   back->length = len;
-  // never start before the previous frame's last fall + the tail either
-  const uint16_t prev_end = static_cast<uint16_t>(prev->ev[prev->n - 1].at + kTailTicks);
-  back->min_after = min_after > prev_end ? min_after : prev_end;
+  back->min_after = g;  // the delays above hold for a start g or more after the previous one
   back->slot_b = slot_b_mask;
   back->mask = attached_mask;
+  back->delayed = delayed;
   back->built = true;
   ready = true;  // volatile store after the plain stores above: the ISR sees a complete schedule
 }
@@ -274,11 +316,20 @@ uint32_t now_ms() {
   static uint32_t ms = 0;
   static uint32_t ms_at_ticks = 0;  // tick time of the start of millisecond `ms`
   uint32_t gone = now_ticks() - ms_at_ticks;
-  while (gone >= 2000u) {
-    gone -= 2000u;
-    ms_at_ticks += 2000u;
+  while (gone > 0xFFFFu) {  // only when the loop has not called it for 32 ms
+    gone -= kTicksPerMs;
+    ms_at_ticks += kTicksPerMs;
     ++ms;
   }
+  // the usual case, at most 32 steps in 16 bits
+  uint16_t left = static_cast<uint16_t>(gone);
+  uint8_t n = 0;
+  while (left >= kTicksPerMs) {
+    left = static_cast<uint16_t>(left - kTicksPerMs);
+    ++n;
+  }
+  ms_at_ticks += static_cast<uint16_t>(n * kTicksPerMs);  // n <= 32: 64 000 at most
+  ms += n;
   return ms;
 }
 
@@ -304,8 +355,8 @@ ISR(TIMER1_COMPA_vect) {
     }
     Schedule* s = active;
     const Event& e = s->ev[i];
-    volatile uint8_t* pa = e.pa;
-    volatile uint8_t* pb = e.pb;
+    volatile uint8_t* pa = reg(e.pa);
+    volatile uint8_t* pb = reg(e.pb);
     const uint8_t a_and = e.a_and, a_or = e.a_or, b_and = e.b_and, b_or = e.b_or;
     OCR1A = t;
     TIFR1 = _BV(OCF1A);

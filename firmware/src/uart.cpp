@@ -3,6 +3,7 @@
 #include <avr/interrupt.h>
 #include <avr/io.h>
 #include <avr/wdt.h>
+#include <util/atomic.h>
 
 #include "config.h"
 
@@ -39,6 +40,29 @@ void init() {
   UCSR0B = _BV(RXEN0) | _BV(TXEN0) | _BV(RXCIE0);
 }
 
+bool rx_interrupt_off() {
+  bool off = false;
+  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+    if (rx::head == rx::tail) {
+      UCSR0B &= static_cast<uint8_t>(~_BV(RXCIE0));
+      off = true;
+    }
+  }
+  return off;
+}
+
+void rx_interrupt_on() {
+  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) { UCSR0B |= _BV(RXCIE0); }
+}
+
+bool poll(uint8_t* byte, bool* lost) {
+  const uint8_t a = UCSR0A;
+  if (!(a & _BV(RXC0))) return false;
+  *lost = (a & _BV(DOR0)) != 0;  // read before UDR0, as the datasheet asks
+  *byte = UDR0;
+  return true;
+}
+
 void write(const char* s, uint8_t n) {
   for (uint8_t i = 0; i < n; ++i) {
     uint8_t h = tx_head;
@@ -46,7 +70,9 @@ void write(const char* s, uint8_t n) {
     while (next == tx_tail) wdt_reset();  // ring full: the ISR drains it
     tx_buf[h] = static_cast<uint8_t>(s[i]);
     tx_head = next;
-    UCSR0B |= _BV(UDRIE0);  // main is the only writer of UCSR0B after init; the ISR only clears UDRIE0
+    // main is the only writer of UCSR0B after init (UDRIE0 here, RXCIE0 above, with interrupts off
+    // there); the ISR only clears UDRIE0, and a lost clear only costs one more empty UDRE interrupt
+    UCSR0B |= _BV(UDRIE0);
   }
 }
 

@@ -31,6 +31,17 @@ inline bool take_overflow() {
   rx::overflow = false;
   return true;
 }
+// Polling instead of the RX interrupt: while the main loop has nothing long to do it reads UDR0 itself
+// (about 10 cycles a byte against the interrupt's 57, which at 1 Mbaud is a third of a byte's time), and
+// it switches the interrupt back on before anything long (a line's LF, a frame), so that the ring
+// takes the bytes that arrive meanwhile. Only switch it off while the ring is empty: the order stays.
+// rx_interrupt_off() returns false (and leaves it on) when the ring holds bytes.
+bool rx_interrupt_off();
+void rx_interrupt_on();
+// The next byte straight from the UART when the RX interrupt is off. *lost: bytes were lost before it
+// (a data overrun).
+bool poll(uint8_t* byte, bool* lost);
+
 // Queue bytes for sending; waits (kicking the hardware watchdog) only while the TX ring is full.
 void write(const char* s, uint8_t n);
 

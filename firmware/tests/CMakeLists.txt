@@ -9,7 +9,7 @@ find_package(GTest REQUIRED)
 enable_testing()
 
 set(FW_SRC ${CMAKE_CURRENT_SOURCE_DIR}/../src)
-set(PORTABLE ${FW_SRC}/protocol.cpp ${FW_SRC}/limits.cpp ${FW_SRC}/ramp.cpp ${FW_SRC}/controller.cpp)
+set(PORTABLE ${FW_SRC}/protocol.cpp ${FW_SRC}/limits.cpp ${FW_SRC}/controller.cpp)
 get_filename_component(VECTORS ${CMAKE_CURRENT_SOURCE_DIR}/../../tests/vectors/protocol.json ABSOLUTE)
 
 foreach(variant hold detach)

@@ -21,6 +21,7 @@ DETACH_ELF = avr.BUILD_DIR / "telearm-fw-detach.elf"
 HOLD_ELF = avr.BUILD_DIR / "telearm-fw-hold.elf"
 HANG_ELF = avr.BUILD_DIR / "telearm-fw-hang.elf"
 FAST_ELF = avr.BUILD_DIR / "telearm-fw-500k.elf"
+FASTEST_ELF = avr.BUILD_DIR / "telearm-fw-1m.elf"
 CYCLES_PER_US = avr.CPU_HZ // 1_000_000
 FRAME_CYCLES = 20_000 * CYCLES_PER_US
 
@@ -136,6 +137,7 @@ def built() -> None:
         "build/telearm-fw-hold.elf",
         "build/telearm-fw-hang.elf",
         "build/telearm-fw-500k.elf",
+        "build/telearm-fw-1m.elf",
     )
     avr.build((*elfs, "build/telearm-sim"))
 
@@ -171,6 +173,12 @@ def hold_fw(built: None) -> Iterator[Firmware]:
 def fast_fw(built: None) -> Iterator[Firmware]:
     """The firmware built for 500 kbaud (TELEARM_BAUD=500000), the harness feeding it at that rate."""
     yield from _open(FAST_ELF, baud=500_000)
+
+
+@pytest.fixture
+def fastest_fw(built: None) -> Iterator[Firmware]:
+    """The firmware built for 1 Mbaud (TELEARM_BAUD=1000000), the harness feeding it at that rate."""
+    yield from _open(FASTEST_ELF, baud=1_000_000)
 
 
 @pytest.fixture

@@ -54,9 +54,9 @@ def test_a_line_starts_its_frame_before_the_next_tick(fw: Firmware) -> None:
         pulses = log.pulses(ch.port, ch.bit, after_cycle=lf - FRAME_CYCLES)
         new_rise, _ = next((r, w) for r, w in pulses if r > lf and abs(w / CYCLES_PER_US - want_us) <= 1.0)
         prev_rise = max(r for r, _ in pulses if r < new_rise)
-        # the first frame that starts more than 3.5 ms after the LF carries the new width (servo.cpp takes
-        # back a published frame to rebuild it only while its start is more than 3 ms ahead) ...
-        assert all(r - lf <= 3500 * CYCLES_PER_US for r, _ in pulses if lf < r < new_rise)
+        # the first frame that starts more than 2.1 ms after the LF carries the new width (servo.cpp takes
+        # back a published frame to rebuild it only while its start is more than 1.6 ms ahead) ...
+        assert all(r - lf <= 2100 * CYCLES_PER_US for r, _ in pulses if lf < r < new_rise)
         # ... never within the minimum period of the previous pulse, and never later than the next tick
         assert new_rise - prev_rise >= MIN_PERIOD_CYCLES
         assert new_rise - prev_rise <= FRAME_CYCLES + 2 * CYCLES_PER_US
@@ -87,3 +87,37 @@ def test_ramp_speed_holds_while_lines_start_frames_early(fw: Firmware) -> None:
     moving = [(r, w / CYCLES_PER_US) for r, w in pulses if r < done]  # the last step may be short
     for (r0, w0), (r1, w1) in itertools.pairwise(moving):
         assert abs((w1 - w0) - (r1 - r0) / (1000 * CYCLES_PER_US)) <= 1.0, (r0, w0, r1, w1)
+
+
+def test_channels_late_in_the_frame_do_not_hold_back_the_first(fw: Firmware) -> None:
+    # all eight from 150 to 30 deg: the pulses shrink from 2167 to 833 us, so channel 8 would rise 9 ms
+    # sooner in its frame. It alone waits for its minimum period; channel 1's new pulse comes as soon as
+    # its own period, the LF and the end of the frame before allow.
+    ids = [c.id for c in channels()]
+    first, last = channels()[0], channels()[-1]
+    hits = 0
+    for k in range(8):
+        assert fw.command("".join(f"<{i},150.0,0>" for i in ids)) == "OK 8"
+        fw.session.wait_cycle(fw.session.log().last_cycle + 3 * FRAME_CYCLES)
+        before = fw.session.log().last_cycle
+        fw.port.write("".join(f"<{i},30.0,0>" for i in ids).encode() + b"\n")
+        assert fw.readline() == "OK 8"
+        log = fw.session.wait_cycle(fw.session.log().last_cycle + 3 * FRAME_CYCLES)
+        lf = _lf_cycles(fw, before)[0]
+        want = 500.0 + 30.0 * 2000.0 / 180.0
+        pulses = log.pulses(first.port, first.bit, after_cycle=lf - FRAME_CYCLES)
+        new_rise = next(r for r, w in pulses if r > lf and abs(w / CYCLES_PER_US - want) <= 1.0)
+        prev_rise = max(r for r, _ in pulses if r < new_rise)
+        assert new_rise - prev_rise >= MIN_PERIOD_CYCLES
+        # the frame before ends with channel 8's fall (frames never overlap)
+        prev_end = next(r + w for r, w in log.pulses(last.port, last.bit, after_cycle=prev_rise))
+        # soonest: 16 ms after the previous start (15 ms, to a whole ms), 1.6 ms + the line's work
+        # (< 0.7 ms) after the LF, or the previous frame's end; then up to a ms later, to a whole ms
+        soonest = max(prev_rise + 15_000 * CYCLES_PER_US, lf + 2_300 * CYCLES_PER_US, prev_end)
+        us = [(x - y) / CYCLES_PER_US for x, y in ((new_rise, prev_rise), (new_rise, lf), (prev_end, prev_rise))]
+        assert new_rise <= soonest + 1_100 * CYCLES_PER_US, us
+        hits += new_rise - prev_rise < FRAME_CYCLES - 2000 * CYCLES_PER_US
+        late = [r for r, _ in log.pulses(last.port, last.bit, after_cycle=lf - FRAME_CYCLES)]
+        assert min(b - a for a, b in itertools.pairwise(late)) >= MIN_PERIOD_CYCLES
+        time.sleep(0.005 * (k % 4))  # vary the phase of the line against the frames
+    assert hits >= 3, hits  # most lines got channel 1's pulse well before the 20 ms tick

@@ -99,7 +99,10 @@ def test_hardware_watchdog_resets_a_hung_program(hang_fw: Firmware) -> None:
     # Up to the reset the last frame is still on the pin (the interrupt runs on); after it, nothing.
     log = fw.session.wait_cycle(hung_at + (wdt_ms + 200) * MS)
     widths = [(c, w / CYCLES_PER_US) for c, w in log.pulses(ch.port, ch.bit, after_cycle=hung_at)]
-    assert widths and all(abs(w - (500.0 + 2000.0 * 60.0 / 180.0)) <= 2.0 for _, w in widths)
+    want = 500.0 + 2000.0 * 60.0 / 180.0
+    # the reset sets the pins low: a pulse that was high at that moment ends early, the one before are whole
+    assert widths and all(abs(w - want) <= 2.0 for _, w in widths[:-1]), widths
+    assert widths[-1][1] <= want + 2.0, widths
     last = widths[-1][0]
     assert (last - hung_at) / MS <= wdt_ms * 1.2 + 20.0, "pulses went on after the watchdog's timeout"
     assert (last - hung_at) / MS >= wdt_ms * 0.5, "reset much sooner than the watchdog's timeout"
