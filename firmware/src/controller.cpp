@@ -6,6 +6,9 @@ static_assert(config::kChannels <= 8, "attached_ is one byte");
 static_assert(Parser::kMaxFrames < 20, "reply_ok writes at most two digits");
 
 namespace {
+// 1 << ch without the AVR's shift loop
+constexpr uint8_t kBit[8] = {1, 2, 4, 8, 16, 32, 64, 128};
+
 uint8_t copy(char* dst, const char* src) {
   uint8_t n = 0;
   while (src[n] != '\0') {
@@ -57,36 +60,33 @@ bool Controller::line_end(Parser::Result r, uint32_t now_ms) {
 
 void Controller::apply(uint32_t now_ms) {
   const Frame* f = parser_.frames();
+  const uint8_t n = parser_.count();
   uint8_t applied = 0;
   bool moved = false;
-  for (uint8_t i = 0; i < parser_.count(); ++i) {
+  uint8_t attached = attached_;
+  for (uint8_t i = 0; i < n; ++i) {
     const Frame& fr = f[i];
-    switch (fr.kind) {
-      case FrameKind::Move: {
-        Ramp& r = ramp_[fr.channel];
-        r.target = limits_[fr.channel].clamp_mdeg(mul16(fr.value, 100u));  // not a 32x32 __mulsi3
-        r.speed = fr.speed;
-        attached_ = static_cast<uint8_t>(attached_ | (1u << fr.channel));
-        moved = true;
-        ++applied;
-        break;
-      }
-      case FrameKind::Detach:
-        attached_ = static_cast<uint8_t>(attached_ & ~(1u << fr.channel));
-        ++applied;
-        break;
-      case FrameKind::DetachAll:
-        attached_ = 0;
-        ++applied;
-        break;
-      case FrameKind::Watchdog:
-        watchdog_.set(fr.value, now_ms);
-        break;
-      case FrameKind::Status:
-      case FrameKind::Version:
-        break;  // the parser only stages these alone on their line
+    const FrameKind kind = fr.kind;
+    if (kind == FrameKind::Move) {  // nearly every frame: first, without the switch
+      const uint8_t ch = fr.channel;
+      Ramp& r = ramp_[ch];
+      r.target = limits_[ch].clamp_mdeg(mul16(fr.value, 100u));  // not a 32x32 __mulsi3
+      r.speed = fr.speed;
+      attached = static_cast<uint8_t>(attached | kBit[ch]);
+      moved = true;
+      ++applied;
+    } else if (kind == FrameKind::Detach) {
+      attached = static_cast<uint8_t>(attached & ~kBit[fr.channel]);
+      ++applied;
+    } else if (kind == FrameKind::DetachAll) {
+      attached = 0;
+      ++applied;
+    } else if (kind == FrameKind::Watchdog) {
+      watchdog_.set(fr.value, now_ms);
     }
+    // Status and Version: the parser stages these only alone on their line (line_end answers them)
   }
+  attached_ = attached;
   if (moved) watchdog_.kick(now_ms);
   reply_ok(applied);
 }
