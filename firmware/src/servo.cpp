@@ -269,10 +269,15 @@ uint8_t early_ms() {
     elapsed = static_cast<uint16_t>(TCNT1 - frame_start);
     planned = gap;
   }
-  // no sooner than the minimum period (publish() may ask a little more when pulses move earlier in
-  // the frame), and not before this firmware can have the frame ready
+  // no sooner than the first channel's minimum period (a later channel that needs more waits alone,
+  // publish()), not before the frame on the pins ends (publish() would move the start there, and the
+  // ramps would be stepped twice), and not before this firmware can have the frame ready. Nothing is
+  // published while main asks (retract() or the ISR took it), so `active` stays put.
   uint32_t soonest = static_cast<uint32_t>(elapsed) + kEarlyBudgetTicks;
   if (soonest < kMinPeriodTicks) soonest = kMinPeriodTicks;
+  const Schedule* on = active;
+  const uint16_t end = static_cast<uint16_t>(on->ev[on->n - 1].at + kTailTicks);
+  if (soonest < end) soonest = end;
   if (soonest >= planned) return gap_ms(planned);  // the start already planned is the soonest
   return ceil_ms(static_cast<uint16_t>(soonest));  // soonest < planned, a uint16
 }
