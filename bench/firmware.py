@@ -324,7 +324,9 @@ def main() -> int:
     if args.results:
         table = "\n".join(["| " + " | ".join(head) + " |", "|---|---|---|---|"] +
                           ["| " + " | ".join(r) + " |" for r in rows])
-        command = f"python bench/firmware.py --trials {args.trials} --results {args.results}"
+        shown = args.results.resolve()
+        shown = shown.relative_to(ROOT) if shown.is_relative_to(ROOT) else shown  # bench/results.py: absolute
+        command = f"python bench/firmware.py --trials {args.trials} --results {shown}"
         write_results(args.results, table, command, f"{platform.machine()}, {os.cpu_count()} CPUs, simavr")
     return 0 if fz["ok"] else 1
 
