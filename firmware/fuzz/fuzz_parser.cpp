@@ -3,7 +3,8 @@
 // every output line is a well-formed reply or event, no more replies than LFs, targets and pulses
 // stay inside the hard limits, and after any input an LF makes a fresh start ("<V>" then answers).
 // It is also differential: the parser must agree at every LF with the parser as it was before its
-// per-byte rewrite (fuzz/reference/protocol_v0.*): the same result, error, frame count and frames.
+// rewrites (fuzz/reference/protocol_v0.*; today's reads a line in one pass at its LF): the same result,
+// error, frame count and frames.
 #include <cstdint>
 #include <cstdlib>
 #include <cstring>

@@ -130,8 +130,8 @@ int main() {
       }
     }
     // Drain up to kDrain received bytes before the frame and the watchdogs are looked at again: those
-    // looks cost calls, and at 1 Mbaud a byte is 160 cycles. kDrain bytes and a line's LF take well under
-    // the 3 ms a frame gives main (and the 250 ms hardware watchdog).
+    // looks cost calls, and at 1 Mbaud a byte is 160 cycles. kDrain bytes and a line's LF take under a
+    // ms, well inside the 15 ms before a taken frame's successor is due (and the 250 ms hardware watchdog).
     constexpr uint8_t kDrain = 64;
     uint8_t k = 0;
     for (; k < kDrain; ++k) {

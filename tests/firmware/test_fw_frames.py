@@ -90,34 +90,36 @@ def test_ramp_speed_holds_while_lines_start_frames_early(fw: Firmware) -> None:
 
 
 def test_channels_late_in_the_frame_do_not_hold_back_the_first(fw: Firmware) -> None:
-    # all eight from 150 to 30 deg: the pulses shrink from 2167 to 833 us, so channel 8 would rise 9 ms
+    # all eight from 120 to 0 deg: the pulses shrink from 1833 to 500 us, so channel 8 would rise 9 ms
     # sooner in its frame. It alone waits for its minimum period; channel 1's new pulse comes as soon as
-    # its own period, the LF and the end of the frame before allow.
+    # its own period, the LF and the end of the frame before (14.7 ms long) allow.
     ids = [c.id for c in channels()]
     first, last = channels()[0], channels()[-1]
-    hits = 0
-    for k in range(8):
-        assert fw.command("".join(f"<{i},150.0,0>" for i in ids)) == "OK 8"
+    want = 500.0
+    exercised = 0
+    for k in range(10):
+        assert fw.command("".join(f"<{i},120.0,0>" for i in ids)) == "OK 8"
         fw.session.wait_cycle(fw.session.log().last_cycle + 3 * FRAME_CYCLES)
         before = fw.session.log().last_cycle
-        fw.port.write("".join(f"<{i},30.0,0>" for i in ids).encode() + b"\n")
+        fw.port.write("".join(f"<{i},0.0,0>" for i in ids).encode() + b"\n")
         assert fw.readline() == "OK 8"
         log = fw.session.wait_cycle(fw.session.log().last_cycle + 3 * FRAME_CYCLES)
         lf = _lf_cycles(fw, before)[0]
-        want = 500.0 + 30.0 * 2000.0 / 180.0
         pulses = log.pulses(first.port, first.bit, after_cycle=lf - FRAME_CYCLES)
         new_rise = next(r for r, w in pulses if r > lf and abs(w / CYCLES_PER_US - want) <= 1.0)
         prev_rise = max(r for r, _ in pulses if r < new_rise)
         assert new_rise - prev_rise >= MIN_PERIOD_CYCLES
         # the frame before ends with channel 8's fall (frames never overlap)
         prev_end = next(r + w for r, w in log.pulses(last.port, last.bit, after_cycle=prev_rise))
-        # soonest: 16 ms after the previous start (15 ms, to a whole ms), 1.6 ms + the line's work
-        # (< 0.7 ms) after the LF, or the previous frame's end; then up to a ms later, to a whole ms
-        soonest = max(prev_rise + 15_000 * CYCLES_PER_US, lf + 2_300 * CYCLES_PER_US, prev_end)
+        # soonest: 15 ms after the previous start, 1.6 ms + the line's work (< 0.7 ms) after the LF, or the
+        # previous frame's end; then up to a ms later, to a whole ms after the previous start
+        own = prev_rise + 15_000 * CYCLES_PER_US
+        others = max(lf + 2_300 * CYCLES_PER_US, prev_end)
         us = [(x - y) / CYCLES_PER_US for x, y in ((new_rise, prev_rise), (new_rise, lf), (prev_end, prev_rise))]
-        assert new_rise <= soonest + 1_100 * CYCLES_PER_US, us
-        hits += new_rise - prev_rise < FRAME_CYCLES - 2000 * CYCLES_PER_US
+        assert new_rise <= max(own, others) + 1_100 * CYCLES_PER_US, us
+        exercised += others < own  # channel 1's own period was what it waited for (channel 8 needed more)
         late = [r for r, _ in log.pulses(last.port, last.bit, after_cycle=lf - FRAME_CYCLES)]
         assert min(b - a for a, b in itertools.pairwise(late)) >= MIN_PERIOD_CYCLES
         time.sleep(0.005 * (k % 4))  # vary the phase of the line against the frames
-    assert hits >= 3, hits  # most lines got channel 1's pulse well before the 20 ms tick
+    # a frame held back for channel 8 would have started ~20 ms after the one before in those lines
+    assert exercised >= 1, exercised
