@@ -318,20 +318,24 @@ def firmware_stream(lines: list[bytes], times: list[float], elf: Path, baud: int
     servo_pulses = [log.pulses(p, b) for p, b in pins]
     per_line = []
     k = 0
-    for data, _ in keep:
+    for n, (data, _) in enumerate(keep):
         got = rx[k : k + len(data)]
         k += len(data)
-        # one busy pulse per received byte, as bench/firmware.py counts them: the line's are the first
-        # len(data) after its first byte, the last of them the LF's (the apply)
+        # one busy pulse per received byte, then the frame rebuild once no byte waits, as bench/firmware.py
+        # counts them: the line's are those from its first byte to the next line's; from its LF's on, the
+        # apply
         at = bisect.bisect_right(busy_rise, got[0].cycle)
-        mine = busy_pulses[at : at + len(data)]
+        upto = (bisect.bisect_right(busy_rise, rx[k].cycle) if n + 1 < len(keep) and k < len(rx)
+                else len(busy_pulses))  # fmt: skip
+        mine = busy_pulses[at:upto]
         if len(got) < len(data) or len(mine) < len(data):
             raise RuntimeError("the simulator's log is missing received bytes or their busy pulses")
         lf = got[-1].cycle
-        apply = mine[-1]
+        apply = mine[len(data) - 1 :]
         parse = sum(w for _, w in mine)
-        per_line.append({"first": got[0].cycle, "lf": lf, "apply_end": apply[0] + apply[1],
-                         "apply_cycles": apply[1], "parse_cycles": parse, "bytes": len(data)})  # fmt: skip
+        per_line.append({"first": got[0].cycle, "lf": lf, "apply_end": apply[-1][0] + apply[-1][1],
+                         "apply_cycles": sum(w for _, w in apply), "parse_cycles": parse,
+                         "bytes": len(data)})  # fmt: skip
     return {"lines": per_line, "servo_pulses": servo_pulses, "last_cycle": log.last_cycle}
 
 
