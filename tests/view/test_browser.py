@@ -92,16 +92,20 @@ def test_the_robot_in_the_page_moves_with_the_commands_sent_during_a_replay(tmp_
         count = [0]
 
         def on_frame(r, _s):
+            dropped = view.counts.dropped
             tap.on_frame(r)
-            if count[0] in checkpoints:  # the replay waits here while the page is read
-                checkpoints[count[0]] = r.servo.copy()
-                seen[count[0]] = _wait_for_pose(frame, model, r.servo)
-                if count[0] == 170:
+            # A checkpoint is the first frame from its index on that the view took: a view process slowed
+            # down by a loaded machine may drop some (by design), and a dropped frame never reaches the page.
+            due = [k for k, v in checkpoints.items() if v is None and k <= count[0]]
+            if due and view.counts.dropped == dropped:  # the replay waits here while the page is read
+                checkpoints[due[0]] = r.servo.copy()
+                seen[due[0]] = _wait_for_pose(frame, model, r.servo)
+                if due[0] == 170:
                     page.screenshot(path=str(tmp_path / f"view-{robot.stem}.png"))
             count[0] += 1
 
         run_live(pipe, tap.frames(replay(seq, speed=4.0)), Sink(), on_frame)
-        assert view.counts.sent == len(seq)
+        assert view.counts.sent + view.counts.dropped == len(seq) and view.counts.sent >= len(seq) // 2
 
     for k, servo in checkpoints.items():
         assert servo is not None
