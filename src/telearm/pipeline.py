@@ -20,6 +20,7 @@ Safety, per servo, owned here and nowhere else:
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
@@ -41,7 +42,6 @@ BoolArray = NDArray[np.bool_]
 
 #: Servo states, per frame: following the operator, holding its last command, easing to rest, never sent.
 TRACKING, HOLDING, RESTING, IDLE = "tracking", "holding", "resting", "idle"
-_STATES = (TRACKING, RESTING, HOLDING, IDLE)
 
 
 @dataclass
@@ -58,36 +58,78 @@ class SafetyCounters:
 
 
 class Safety:
-    """Decides, per servo and frame, what is actually sent (see the module docstring)."""
+    """Decides, per servo and frame, what is actually sent (see the module docstring).
+
+    Written once, on Python floats (``step_frame``): the rules are recursive, so live and batch both take
+    them a frame at a time, and on eight servos numpy's per-call cost would be most of the work."""
 
     def __init__(self, servo_map: ServoMap, rest_after_s: float, rest_speed: float) -> None:
         self.map = servo_map
         self.rest_after_s = rest_after_s
         self.rest_speed = rest_speed
         n = len(servo_map.ids)
-        self.last_target = np.full(n, np.nan)
-        self.last_valid_t = np.full(n, -np.inf)
+        self._last_target = [math.nan] * n
+        self._last_valid_t = [-math.inf] * n
+        self._speeds: list[float] = servo_map.speeds.tolist()
+        self._rest: list[float] = servo_map.rest.tolist()
         self.counters = SafetyCounters()
+
+    @property
+    def last_target(self) -> FloatArray:
+        """The last frame's targets per servo (NaN: never sent)."""
+        return np.array(self._last_target, dtype=np.float64)
+
+    @property
+    def last_valid_t(self) -> FloatArray:
+        """When each servo last had a confident angle (-inf: never)."""
+        return np.array(self._last_valid_t, dtype=np.float64)
 
     def step(self, t: float, servo_deg: FloatArray, valid: BoolArray) -> tuple[FloatArray, FloatArray, list[str]]:
         """Targets (NaN: send nothing), speeds, and each servo's state, for one frame at time ``t``."""
+        targets, speeds, states = self.step_frame(
+            float(t), np.asarray(servo_deg, dtype=np.float64).tolist(), np.asarray(valid, dtype=bool).tolist()
+        )
+        return np.array(targets, dtype=np.float64), np.array(speeds, dtype=np.float64), states
+
+    def step_frame(
+        self, t: float, servo_deg: list[float], valid: list[bool]
+    ) -> tuple[list[float], list[float], list[str]]:
+        """``step`` on Python floats: targets (NaN: send nothing), speeds and states, per servo."""
         c = self.counters
         c.frames += 1
-        targets = np.where(valid, servo_deg, self.last_target)
-        speeds = self.map.speeds.copy()
-        self.last_valid_t = np.where(valid, t, self.last_valid_t)
-        # Only a servo that was commanded before eases to rest; one never commanded stays untouched (detached).
-        seen = np.isfinite(self.last_valid_t)
-        resting = ~valid & seen & (t - self.last_valid_t >= self.rest_after_s)
-        if np.any(resting):
-            targets = np.where(resting, self.map.rest, targets)
-            speeds = np.where(resting, self.rest_speed, speeds)
-        self.last_target = targets
-        holding = ~valid & ~resting & np.isfinite(targets)
-        codes = np.select([valid, resting, holding], [0, 1, 2], 3)
-        c.held += int(np.count_nonzero(holding))
-        c.rested += int(np.count_nonzero(resting))
-        return targets, speeds, [_STATES[k] for k in codes.tolist()]
+        last_valid_t, rest_after_s = self._last_valid_t, self.rest_after_s
+        prev = self._last_target
+        targets: list[float] = []
+        speeds: list[float] = []
+        states: list[str] = []
+        held = rested = 0
+        for k, ok in enumerate(valid):
+            if ok:
+                last_valid_t[k] = t
+                targets.append(servo_deg[k])
+                speeds.append(self._speeds[k])
+                states.append(TRACKING)
+                continue
+            seen = last_valid_t[k]
+            # Only a servo that was commanded before eases to rest; one never commanded stays untouched (detached).
+            if math.isfinite(seen) and t - seen >= rest_after_s:
+                targets.append(self._rest[k])
+                speeds.append(self.rest_speed)
+                states.append(RESTING)
+                rested += 1
+                continue
+            target = prev[k]
+            targets.append(target)
+            speeds.append(self._speeds[k])
+            if math.isfinite(target):
+                states.append(HOLDING)
+                held += 1
+            else:
+                states.append(IDLE)
+        self._last_target = targets
+        c.held += held
+        c.rested += rested
+        return targets, speeds, states
 
     def rest_commands(self) -> list[ServoCommand]:
         """Every servo to its rest position at the rest speed: what Ctrl-C and shutdown send."""
@@ -148,6 +190,7 @@ class Pipeline:
         self.safety = Safety(self.map, robot.rest_after_s, robot.rest_speed)
         self.protocol = make_protocol(robot.protocol, robot.model) if protocol is None else protocol
         self._encode = self.protocol.encode
+        self._map_columns: list[int] = self.map.columns.tolist()
         self._nan_angles = np.full(len(vectorizer.channels), np.nan)
         self._zero_conf = np.zeros(len(vectorizer.channels))
 
@@ -196,16 +239,18 @@ class Pipeline:
         self, t: float, values: FloatArray, conf: FloatArray, filtered: FloatArray, rejected: int = 0,
         unreachable: int = 0,
     ) -> FrameResult:  # fmt: skip
-        servo_deg, clamped = self.map.apply(filtered)
-        valid = (conf[self.map.columns] > 0) & np.isfinite(servo_deg)
-        n_clamped = int(np.sum(clamped & valid))
+        """Map, safety, commands and bytes of one frame, on Python floats (the same kernels as ``run_batch``)."""
+        servo_deg, clamped = self.map.apply_frame(filtered.tolist())
+        c = conf.tolist()
+        isfinite = math.isfinite
+        valid = [c[col] > 0 and isfinite(v) for col, v in zip(self._map_columns, servo_deg, strict=True)]
+        n_clamped = sum([a and b for a, b in zip(clamped, valid, strict=True)])
         self.safety.counters.clamped += n_clamped
-        targets, speeds, states = self.safety.step(t, servo_deg, valid)
-        send = np.isfinite(targets)
-        commands = tuple(c for c, s in zip(self.map.commands(targets, speeds), send, strict=True) if s)
+        targets, speeds, states = self.safety.step_frame(t, servo_deg, valid)
+        commands = tuple(self.map.commands_frame(targets, speeds, only_finite=True))
         data = self._encode(commands, self.robot.checksum) if commands else b""
         return FrameResult(
-            t, Angles(t, values, conf, self.vectorizer.channels), filtered, targets, commands, data,
+            t, Angles(t, values, conf, self.vectorizer.channels), filtered, np.array(targets), commands, data,
             tuple(states), n_clamped, rejected, unreachable,
         )  # fmt: skip
 
@@ -256,13 +301,14 @@ class Pipeline:
         speeds = np.zeros((t_n, s_n))
         states: list[tuple[str, ...]] = []
         data: list[bytes] = []
-        for i in range(t_n):
-            targets, spd, st = self.safety.step(float(seq.timestamps[i]), servo_deg[i], valid[i])
+        step, commands, encode = self.safety.step_frame, self.map.commands_frame, self._encode
+        frames = zip(seq.timestamps.tolist(), servo_deg.tolist(), valid.tolist(), strict=True)
+        for i, (t, deg, ok) in enumerate(frames):
+            targets, spd, st = step(t, deg, ok)
             sent[i], speeds[i] = targets, spd
             states.append(tuple(st))
-            send = np.isfinite(targets)
-            cmds = [c for c, s in zip(self.map.commands(targets, spd), send, strict=True) if s]
-            data.append(self._encode(cmds, self.robot.checksum) if cmds else b"")
+            cmds = commands(targets, spd, only_finite=True)
+            data.append(encode(cmds, self.robot.checksum) if cmds else b"")
         return BatchResult(
             raw, filtered, sent, speeds, states, data, self.safety.counters, tuple(int(i) for i in self.map.ids),
             rejected, unreachable, events,

@@ -124,6 +124,11 @@ class ServoMap:
         self.rest = np.array([x.rest for x in s], dtype=np.float64)
         self._pulse_lo = np.array([x.pulse_range_us[0] for x in s])
         self._pulse_span = np.array([x.pulse_range_us[1] - x.pulse_range_us[0] for x in s])
+        # the same numbers as Python floats, per servo, for the one-frame methods
+        self._frame_plan = list(zip(self.columns.tolist(), self._scale.tolist(), self._offset.tolist(),
+                                    self.lower.tolist(), self.upper.tolist(), strict=True))  # fmt: skip
+        lo_span = zip(self._pulse_lo.tolist(), self._pulse_span.tolist(), strict=True)
+        self._command_plan = [(i, lo, span) for i, (lo, span) in zip(self._id_list, lo_span, strict=True)]
 
     def unclamped(self, values: FloatArray) -> FloatArray:
         """Servo degrees ``(..., S)`` before limits, from angles ``(..., K)``."""
@@ -137,20 +142,37 @@ class ServoMap:
             clamped = (raw < self.lower) | (raw > self.upper)
         return np.clip(raw, self.lower, self.upper), clamped
 
+    def apply_frame(self, values: list[float]) -> tuple[list[float], list[bool]]:
+        """``apply`` of one frame on Python floats (the live path: numpy's per-call cost is most of the work
+        on eight values). The same arithmetic, servo by servo: tests/test_servo_map.py holds them equal."""
+        out, clamped = [], []
+        for col, scale, offset, lo, hi in self._frame_plan:
+            raw = values[col] * scale + offset
+            clamped.append(raw < lo or raw > hi)
+            out.append(min(max(raw, lo), hi))  # as np.clip: NaN stays NaN (max(nan, lo) is nan)
+        return out, clamped
+
     def pulses(self, servo_degrees: FloatArray) -> FloatArray:
         return self._pulse_lo + self._pulse_span * servo_degrees / 180.0
 
     def commands(self, servo_degrees: FloatArray, speeds: FloatArray | None = None) -> list[ServoCommand]:
         """Commands for one frame of finite servo degrees (S,)."""
         spd = self.speeds if speeds is None else speeds
-        pulses = self.pulses(servo_degrees).tolist()
-        spd_us = (spd * self._pulse_span / 180.0).tolist()
-        return [
-            ServoCommand(i, a, p, v, u)
-            for i, a, p, v, u in zip(
-                self._id_list, servo_degrees.tolist(), pulses, spd.tolist(), spd_us, strict=True
-            )
-        ]
+        return self.commands_frame(np.asarray(servo_degrees, dtype=np.float64).tolist(),
+                                   np.asarray(spd, dtype=np.float64).tolist())  # fmt: skip
+
+    def commands_frame(
+        self, servo_degrees: list[float], speeds: list[float], only_finite: bool = False
+    ) -> list[ServoCommand]:
+        """``commands`` on Python floats; ``only_finite``: only for the servos with a finite target (the ones a
+        frame sends)."""
+        out = []
+        isfinite = math.isfinite
+        for (sid, lo, span), a, v in zip(self._command_plan, servo_degrees, speeds, strict=True):
+            if only_finite and not isfinite(a):  # NaN or inf: nothing to send
+                continue
+            out.append(ServoCommand(sid, a, lo + span * a / 180.0, v, v * span / 180.0))
+        return out
 
 
 def _pair(file: str, where: str, key: str, value: Any) -> tuple[float, float]:

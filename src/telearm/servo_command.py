@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 
-@dataclass(frozen=True, slots=True)
-class ServoCommand:
+class ServoCommand(NamedTuple):
     """One servo's target: degrees on the servo, the matching pulse width, and the ramp speed.
 
     ``speed`` is in servo degrees per second (protocol v1); ``speed_us_per_s`` is the same speed as pulse
     width change per second, for protocols that count in microseconds (SSC-32, Maestro). 0 means no limit.
+
+    A named tuple rather than a frozen dataclass: as immutable, and built eight times a frame on the live path,
+    where a frozen dataclass's ``__init__`` costs several times more.
     """
 
     servo_id: int

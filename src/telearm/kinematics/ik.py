@@ -100,12 +100,13 @@ def _unit(a: Vec) -> Vec:
 def _rot(axis: Vec, t: float, v: Vec) -> Vec:
     """Rodrigues: ``v`` turned about unit ``axis`` by ``t`` radians."""
     c, s = math.cos(t), math.sin(t)
-    k = _dot(axis, v) * (1.0 - c)
-    x = _cross(axis, v)
+    a0, a1, a2 = axis
+    v0, v1, v2 = v
+    k = (a0 * v0 + a1 * v1 + a2 * v2) * (1.0 - c)
     return (
-        v[0] * c + x[0] * s + axis[0] * k,
-        v[1] * c + x[1] * s + axis[1] * k,
-        v[2] * c + x[2] * s + axis[2] * k,
+        v0 * c + (a1 * v2 - a2 * v1) * s + a0 * k,
+        v1 * c + (a2 * v0 - a0 * v2) * s + a1 * k,
+        v2 * c + (a0 * v1 - a1 * v0) * s + a2 * k,
     )
 
 
@@ -138,36 +139,47 @@ def _mv(A: Mat, v: Vec) -> Vec:
 
 def _angle(a: Vec, b: Vec) -> float:
     """Angle between unit vectors, stable near 0 and pi."""
-    x = _cross(a, b)
-    return math.atan2(math.sqrt(_dot(x, x)), _dot(a, b))
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    x0, x1, x2 = a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0
+    return math.atan2(math.sqrt(x0 * x0 + x1 * x1 + x2 * x2), a0 * b0 + a1 * b1 + a2 * b2)
 
 
 def subproblem1(axis: Vec, p: Vec, q: Vec) -> tuple[float, float]:
     """The angle about ``axis`` that turns ``p`` closest to ``q``, and how well defined it is: the smaller of
     the two vectors' lengths perpendicular to the axis (near 0 any angle fits equally well)."""
-    pp = _add(p, axis, -_dot(axis, p))
-    qp = _add(q, axis, -_dot(axis, q))
-    theta = math.atan2(_dot(axis, _cross(pp, qp)), _dot(pp, qp))
-    return theta, min(math.sqrt(_dot(pp, pp)), math.sqrt(_dot(qp, qp)))
+    a0, a1, a2 = axis
+    sp = -(a0 * p[0] + a1 * p[1] + a2 * p[2])
+    sq = -(a0 * q[0] + a1 * q[1] + a2 * q[2])
+    p0, p1, p2 = p[0] + sp * a0, p[1] + sp * a1, p[2] + sp * a2
+    q0, q1, q2 = q[0] + sq * a0, q[1] + sq * a1, q[2] + sq * a2
+    theta = math.atan2(
+        a0 * (p1 * q2 - p2 * q1) + a1 * (p2 * q0 - p0 * q2) + a2 * (p0 * q1 - p1 * q0), p0 * q0 + p1 * q1 + p2 * q2
+    )
+    return theta, min(math.sqrt(p0 * p0 + p1 * p1 + p2 * p2), math.sqrt(q0 * q0 + q1 * q1 + q2 * q2))
 
 
 def subproblem2(a1: Vec, a2: Vec, p: Vec, q: Vec) -> tuple[list[tuple[float, float]], float]:
     """Both solutions ``(t1, t2)`` of ``R(a1, t1) R(a2, t2) p = q`` for unit vectors (a1 not parallel to a2),
     and how well ``t1`` is defined (the length of ``q`` perpendicular to ``a1``: 0 at the singular pose, where
     ``t1`` is free). When ``q`` is out of the pair's reach the two branches meet at the closest pose."""
-    a12 = _dot(a1, a2)
+    x0, x1, x2 = a1
+    y0, y1, y2 = a2
+    a12 = x0 * y0 + x1 * y1 + x2 * y2
     denom = a12 * a12 - 1.0
-    a2p, a1q = _dot(a2, p), _dot(a1, q)
+    a2p, a1q = y0 * p[0] + y1 * p[1] + y2 * p[2], x0 * q[0] + x1 * q[1] + x2 * q[2]
     alpha = (a12 * a2p - a1q) / denom
     beta = (a12 * a1q - a2p) / denom
-    n = _cross(a1, a2)
-    g = math.sqrt(max((1.0 - alpha * alpha - beta * beta - 2.0 * alpha * beta * a12) / _dot(n, n), 0.0))
+    n0, n1, n2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+    g = math.sqrt(max((1.0 - alpha * alpha - beta * beta - 2.0 * alpha * beta * a12) / (n0 * n0 + n1 * n1 + n2 * n2),
+                      0.0))  # fmt: skip
+    b0, b1, b2 = alpha * x0 + beta * y0, alpha * x1 + beta * y1, alpha * x2 + beta * y2
     out = []
-    for sign in (1.0, -1.0):
-        c = _add(_add((alpha * a1[0], alpha * a1[1], alpha * a1[2]), a2, beta), n, sign * g)
+    for sg in (g, -g):  # sign * g, for the signs +1 and -1
+        c = (b0 + sg * n0, b1 + sg * n1, b2 + sg * n2)
         out.append((subproblem1(a1, c, q)[0], subproblem1(a2, p, c)[0]))
-    qperp = _add(q, a1, -a1q)
-    return out, math.sqrt(_dot(qperp, qperp))
+    r0, r1, r2 = q[0] - a1q * x0, q[1] - a1q * x1, q[2] - a1q * x2
+    return out, math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
 
 
 def _wrap_near(theta: float, ref: float, lo: float, hi: float) -> tuple[float, bool]:
@@ -270,20 +282,41 @@ class ArmSolver:
     # -- forward kinematics on floats --------------------------------------------------------------------
     def _frames(self, q: list[float]) -> list[tuple[Mat, Vec]]:
         """Cumulative rigid motions ``x -> R x + t`` of joints ``0..k-1``, for k = 0..J."""
-        R, t = _EYE, (0.0, 0.0, 0.0)
-        out = [(R, t)]
-        for k in range(self.J):
-            Rk = _rot_mat(self.axes[k], q[k])
-            p = self.points[k]
-            t = _add(_mv(R, _add(p, _mv(Rk, p), -1.0)), t)
-            R = _mul(R, Rk)
-            out.append((R, t))
+        # _rot_mat, _mv and _mul written out (the same expressions): this runs several times a frame
+        A0, A1, A2, A3, A4, A5, A6, A7, A8 = R = _EYE
+        t0 = t1 = t2 = 0.0
+        out: list[tuple[Mat, Vec]] = [(R, (t0, t1, t2))]
+        cos, sin = math.cos, math.sin
+        for (x, y, z), (p0, p1, p2), qk in zip(self.axes, self.points, q, strict=False):
+            c, sn = cos(qk), sin(qk)
+            C = 1.0 - c
+            B0, B1, B2 = c + x * x * C, x * y * C - z * sn, x * z * C + y * sn
+            B3, B4, B5 = y * x * C + z * sn, c + y * y * C, y * z * C - x * sn
+            B6, B7, B8 = z * x * C - y * sn, z * y * C + x * sn, c + z * z * C
+            d0 = p0 - (B0 * p0 + B1 * p1 + B2 * p2)
+            d1 = p1 - (B3 * p0 + B4 * p1 + B5 * p2)
+            d2 = p2 - (B6 * p0 + B7 * p1 + B8 * p2)
+            t0, t1, t2 = (A0 * d0 + A1 * d1 + A2 * d2 + t0, A3 * d0 + A4 * d1 + A5 * d2 + t1,
+                          A6 * d0 + A7 * d1 + A8 * d2 + t2)  # fmt: skip
+            A0, A1, A2, A3, A4, A5, A6, A7, A8 = R = (
+                A0 * B0 + A1 * B3 + A2 * B6, A0 * B1 + A1 * B4 + A2 * B7, A0 * B2 + A1 * B5 + A2 * B8,
+                A3 * B0 + A4 * B3 + A5 * B6, A3 * B1 + A4 * B4 + A5 * B7, A3 * B2 + A4 * B5 + A5 * B8,
+                A6 * B0 + A7 * B3 + A8 * B6, A6 * B1 + A7 * B4 + A8 * B7, A6 * B2 + A7 * B5 + A8 * B8,
+            )  # fmt: skip
+            out.append((R, (t0, t1, t2)))
         return out
 
     def _positions(self, frames: list[tuple[Mat, Vec]]) -> tuple[Vec, Vec]:
         Re, te = frames[self.n_upper]
         Rw, tw = frames[-1]
-        return _add(_mv(Re, self.elbow), te), _add(_mv(Rw, self.wrist), tw)
+        e0, e1, e2 = self.elbow
+        w0, w1, w2 = self.wrist
+        return (
+            (Re[0] * e0 + Re[1] * e1 + Re[2] * e2 + te[0], Re[3] * e0 + Re[4] * e1 + Re[5] * e2 + te[1],
+             Re[6] * e0 + Re[7] * e1 + Re[8] * e2 + te[2]),
+            (Rw[0] * w0 + Rw[1] * w1 + Rw[2] * w2 + tw[0], Rw[3] * w0 + Rw[4] * w1 + Rw[5] * w2 + tw[1],
+             Rw[6] * w0 + Rw[7] * w1 + Rw[8] * w2 + tw[2]),
+        )  # fmt: skip
 
     def directions(self, q: list[float]) -> tuple[Vec, Vec, Vec, Vec]:
         elbow, wrist = self._positions(self._frames(q))

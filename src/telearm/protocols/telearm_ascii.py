@@ -41,8 +41,9 @@ def tenths(angle: float) -> int:
     return t if a >= 0 else -t
 
 
-def encode_move(servo_id: int, angle: float, speed: float, with_checksum: bool = False) -> bytes:
-    """One move frame in canonical form; raises ValueError for anything the controller would reject."""
+def _move_body(servo_id: int, angle: float, speed: float) -> str:
+    """A move frame's body (between ``<`` and ``>``) in canonical form; ValueError for anything the controller
+    would reject."""
     t = tenths(angle)
     spd = round(speed)
     if not 0 <= servo_id <= 99:
@@ -51,8 +52,12 @@ def encode_move(servo_id: int, angle: float, speed: float, with_checksum: bool =
         raise ValueError(f"angle {angle} outside 0.0..180.0")
     if not 0 <= spd <= MAX_SPEED:
         raise ValueError(f"speed {speed} outside 0..{MAX_SPEED}")
-    body = f"{servo_id},{t // 10}.{t % 10},{spd}".encode("ascii")
-    return _frame(body, with_checksum)
+    return f"{servo_id},{t // 10}.{t % 10},{spd}"
+
+
+def encode_move(servo_id: int, angle: float, speed: float, with_checksum: bool = False) -> bytes:
+    """One move frame in canonical form; raises ValueError for anything the controller would reject."""
+    return _frame(_move_body(servo_id, angle, speed).encode("ascii"), with_checksum)
 
 
 def _frame(body: bytes, with_checksum: bool) -> bytes:
@@ -62,10 +67,15 @@ def _frame(body: bytes, with_checksum: bool) -> bytes:
 
 
 def encode_batch(commands: Sequence[ServoCommand], with_checksum: bool = False) -> bytes:
-    """One line: all of a frame's moves, applied together by the controller at the LF."""
+    """One line: all of a frame's moves, applied together by the controller at the LF.
+
+    Without a checksum the line is built as one string and encoded once: the live path sends a line a frame,
+    and per-move byte strings cost more than the text."""
     if len(commands) > MAX_FRAMES:
         raise ValueError(f"at most {MAX_FRAMES} commands per line, got {len(commands)}")
-    return b"".join(encode_move(c.servo_id, c.angle, c.speed, with_checksum) for c in commands) + b"\n"
+    if with_checksum:
+        return b"".join(encode_move(c.servo_id, c.angle, c.speed, True) for c in commands) + b"\n"
+    return ("".join([f"<{_move_body(c.servo_id, c.angle, c.speed)}>" for c in commands]) + "\n").encode("ascii")
 
 
 def encode_status(with_checksum: bool = False) -> bytes:
