@@ -171,8 +171,8 @@ def subproblem2(a1: Vec, a2: Vec, p: Vec, q: Vec) -> tuple[list[tuple[float, flo
     alpha = (a12 * a2p - a1q) / denom
     beta = (a12 * a1q - a2p) / denom
     n0, n1, n2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
-    g = math.sqrt(max((1.0 - alpha * alpha - beta * beta - 2.0 * alpha * beta * a12) / (n0 * n0 + n1 * n1 + n2 * n2),
-                      0.0))  # fmt: skip
+    nn = n0 * n0 + n1 * n1 + n2 * n2
+    g = math.sqrt(max((1.0 - alpha * alpha - beta * beta - 2.0 * alpha * beta * a12) / nn, 0.0))
     b0, b1, b2 = alpha * x0 + beta * y0, alpha * x1 + beta * y1, alpha * x2 + beta * y2
     out = []
     for sg in (g, -g):  # sign * g, for the signs +1 and -1
@@ -274,7 +274,10 @@ class ArmSolver:
         return min((c for e, c in tries if e <= least + margin), key=lambda c: self._distance(c, prev))
 
     def _distance(self, q: list[float], prev: list[float]) -> float:
-        return sum((q[i] - prev[i]) ** 2 for i in range(self.J))
+        total = 0.0  # sum() of the squares, written out
+        for a, b in zip(q, prev, strict=False):
+            total += (a - b) ** 2
+        return total
 
     def _clip(self, q: list[float]) -> list[float]:
         return [min(max(x, lo), hi) for x, lo, hi in zip(q, self.lower, self.upper, strict=True)]
@@ -333,8 +336,17 @@ class ArmSolver:
         """``(J^T J + lam I) step = J^T err`` over the joints not ``fixed`` (their steps are 0), by Gaussian
         elimination: J is 4 or so, where numpy would cost more than the arithmetic."""
         free = [i for i in range(self.J) if i not in fixed]
-        A = [[sum(cols[r][k] * cols[c][k] for k in range(6)) + (lam if r == c else 0.0) for c in free]
-             + [sum(cols[r][k] * err[k] for k in range(6))] for r in free]  # fmt: skip
+        e0, e1, e2, e3, e4, e5 = err
+        A = []
+        for r in free:  # the sums written out, from 0.0 as sum() starts (its int 0 is 0.0 here)
+            a0, a1, a2, a3, a4, a5 = cols[r]
+            row = []
+            for c in free:
+                b0, b1, b2, b3, b4, b5 = cols[c]
+                dot = 0.0 + a0 * b0 + a1 * b1 + a2 * b2 + a3 * b3 + a4 * b4 + a5 * b5
+                row.append(dot + (lam if r == c else 0.0))
+            row.append(0.0 + a0 * e0 + a1 * e1 + a2 * e2 + a3 * e3 + a4 * e4 + a5 * e5)
+            A.append(row)
         x = _solve_spd(A) if free else []
         step = [0.0] * self.J
         for i, v in zip(free, x, strict=True):
@@ -359,16 +371,32 @@ class ArmSolver:
             if max(abs(e) for e in err) < 1e-10:
                 break
             cols = []
-            for i in range(J):
-                R, t = frames[i]
-                w = _mv(R, self.axes[i])  # joint i's axis now, and a point on it
-                p = _add(_mv(R, self.points[i]), t)
-                d_wrist = _cross(w, _add(wrist, p, -1.0))
-                d_elbow = _cross(w, _add(elbow, p, -1.0)) if i < self.n_upper else (0.0, 0.0, 0.0)
-                d_u = _add(d_elbow, uu, -_dot(uu, d_elbow))
-                d_fv = _add(d_wrist, d_elbow, -1.0)
-                d_f = _add(d_fv, ff, -_dot(ff, d_fv))
-                cols.append((d_u[0] / lu, d_u[1] / lu, d_u[2] / lu, d_f[0] / lf, d_f[1] / lf, d_f[2] / lf))
+            u0, u1, u2 = uu
+            f0, f1, f2 = ff
+            E0, E1, E2 = elbow
+            W0, W1, W2 = wrist
+            for i in range(J):  # _mv, _add, _cross and _dot written out (the same expressions)
+                R, (t0, t1, t2) = frames[i]
+                x, y, z = self.axes[i]
+                w0 = R[0] * x + R[1] * y + R[2] * z
+                w1 = R[3] * x + R[4] * y + R[5] * z
+                w2 = R[6] * x + R[7] * y + R[8] * z
+                x, y, z = self.points[i]  # joint i's axis now (w), and a point on it (p)
+                p0 = R[0] * x + R[1] * y + R[2] * z + t0
+                p1 = R[3] * x + R[4] * y + R[5] * z + t1
+                p2 = R[6] * x + R[7] * y + R[8] * z + t2
+                x, y, z = W0 - p0, W1 - p1, W2 - p2
+                dw0, dw1, dw2 = w1 * z - w2 * y, w2 * x - w0 * z, w0 * y - w1 * x
+                if i < self.n_upper:
+                    x, y, z = E0 - p0, E1 - p1, E2 - p2
+                    de0, de1, de2 = w1 * z - w2 * y, w2 * x - w0 * z, w0 * y - w1 * x
+                else:
+                    de0 = de1 = de2 = 0.0
+                k = -(u0 * de0 + u1 * de1 + u2 * de2)
+                x, y, z = dw0 - de0, dw1 - de1, dw2 - de2
+                m = -(f0 * x + f1 * y + f2 * z)
+                cols.append(((de0 + k * u0) / lu, (de1 + k * u1) / lu, (de2 + k * u2) / lu,
+                             (x + m * f0) / lf, (y + m * f1) / lf, (z + m * f2) / lf))  # fmt: skip
             fixed = set(held) if held else set()
             step = self._dls_step(cols, err, lam, fixed)
             # A joint at a limit that the step pushes further out stays there; the others are solved without it.
@@ -449,17 +477,27 @@ class ArmSolver:
             inside: list[list[float]] = []
             outside: list[list[float]] = []
             cands, held = self._candidates(u, f, prev, singular_tol)
+            limits = list(zip(prev, self.lower, self.upper, strict=True))
             for cand in cands:
-                wrapped = [_wrap_near(cand[i], prev[i], self.lower[i], self.upper[i]) for i in range(self.J)]
-                q_c = [w for w, _ in wrapped]
-                (inside if all(ok for _, ok in wrapped) else outside).append(q_c)
+                q_c = []
+                all_in = True
+                for theta, (ref, lo, hi) in zip(cand, limits, strict=True):
+                    near = theta + TWO_PI * round((ref - theta) / TWO_PI)  # _wrap_near's first answer, inline
+                    if not lo - 1e-12 <= near <= hi + 1e-12:
+                        near, ok = _wrap_near(theta, ref, lo, hi)
+                        all_in = all_in and ok
+                    q_c.append(near)
+                (inside if all_in else outside).append(q_c)
             q = self._from_seeds(inside, outside, held, u, f, prev)
             if held:  # a held angle costs up to the tolerance, plus the chain's own elbow offset
                 reach_tol = max(reach_tol, singular_tol + 3.0 * self.offset)
-                if self.error(q, u, f) > reach_tol:  # holding made it unreachable: let the angle go
+                err = self.error(q, u, f)
+                if err > reach_tol:  # holding made it unreachable: let the angle go
                     free = self._from_seeds([], [self._clip(c) for c in inside + outside], set(), u, f, prev)
-                    if self.error(free, u, f) < self.error(q, u, f):
-                        q = free
+                    err_free = self.error(free, u, f)
+                    if err_free < err:
+                        q, err = free, err_free
+                return q, err <= reach_tol, err
         err = self.error(q, u, f)
         return q, err <= reach_tol, err
 

@@ -22,7 +22,9 @@ sensor this is the camera's own frame, so the compensation changes nothing there
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -120,12 +122,52 @@ class PaperVectorizer(Vectorizer):
     def compute(
         self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
     ) -> tuple[FloatArray, FloatArray]:
-        first, second, segs, c = self._projections(positions, confidence, joint_set)
-        values = angle_between(np.stack([first, second], axis=-1), PAPER_AXIS)
+        if np.ndim(positions) == 2 and not self.geometric_confidence:
+            return self._compute_frame(positions, confidence, joint_set)
+        first_k, second_k, segs_k, c_k = self._kernel_on_arrays(positions, confidence, joint_set)
+        cos = _cos_to_axis(ARRAY_OPS, first_k, second_k)
+        with np.errstate(invalid="ignore"):
+            values: FloatArray = np.degrees(np.arccos(cos))
+        c = np.stack(c_k, axis=-1)
         if self.geometric_confidence:
+            first, second, segs = _stack(first_k, second_k, segs_k)
             c = c * np.clip(_ratio2(first, second, segs), self.geometric_floor, 1.0)
         bad = ~np.isfinite(values)
         return np.where(bad, np.nan, values), np.where(bad, 0.0, c)
+
+    def _compute_frame(
+        self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
+    ) -> tuple[FloatArray, FloatArray]:
+        """``compute`` of one frame (J, 3): the same kernel (:func:`_va_kernel`) on Python floats, and one
+        numpy call for the eight arc cosines (numpy's differ from ``math.acos`` in the last bit: this keeps live
+        and batch bit-identical)."""
+        plan = _plan(joint_set)
+        rows = np.asarray(positions, dtype=np.float64)[plan.columns].tolist()
+        cs = np.asarray(confidence, dtype=np.float64)[plan.columns].tolist()
+        isfinite = math.isfinite
+        joints: list[tuple[float, float, float]] = []
+        conf: list[float] = []
+        for (x, y, z), c, here in zip(rows, cs, plan.present_list, strict=True):
+            # skeleton.usable, on floats: confident, finite, not all zero
+            if (
+                here
+                and c > 0.0
+                and isfinite(x)
+                and isfinite(y)
+                and isfinite(z)
+                and (x != 0.0 or y != 0.0 or z != 0.0)
+            ):
+                joints.append((x, y, z))
+                conf.append(c)
+            else:
+                joints.append(_NAN3)
+                conf.append(0.0)
+        first, second, _, chan_conf = _va_kernel(FLOAT_OPS, joints, conf, plan.has_spine, self.compensate_rotation)
+        cos = _cos_to_axis(FLOAT_OPS, first, second)
+        with np.errstate(invalid="ignore"):
+            deg: list[float] = np.degrees(np.arccos(cos)).tolist()
+        values = [v if isfinite(v) else math.nan for v in deg]
+        return np.array(values), np.array([c if isfinite(v) else 0.0 for v, c in zip(deg, chan_conf, strict=True)])
 
     def projection_ratios(self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet) -> FloatArray:
         """``L_proj / L`` per channel: how much of its segment each angle's 2-D projection keeps (0..1; NaN where
@@ -151,43 +193,151 @@ class PaperVectorizer(Vectorizer):
     def _projections(
         self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
     ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
-        """Per channel the two components its angle is measured on, the segments (body frame) and the
-        channel's tracking confidence."""
+        """Per channel (..., 8) the two components its angle is measured on, the segments (..., 4, 3) in the
+        body frame, and the channel's tracking confidence (..., 8)."""
+        first, second, segs, c = self._kernel_on_arrays(positions, confidence, joint_set)
+        return (*_stack(first, second, segs), np.stack(c, axis=-1))
+
+    def _kernel_on_arrays(
+        self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet
+    ) -> tuple[list[Any], list[Any], list[tuple[Any, Any, Any]], list[Any]]:
+        """:func:`_va_kernel` on arrays over the leading axes (a recording: one array per component)."""
         plan = _plan(joint_set)
         pos = np.asarray(positions, dtype=np.float64)[..., plan.columns, :]
         conf = np.asarray(confidence, dtype=np.float64)[..., plan.columns]
         conf = np.where(usable(pos, conf) & plan.present, conf, 0.0)
         pos = np.where(conf[..., None] > 0.0, pos, np.nan)
+        joints = [(pos[..., k, 0], pos[..., k, 1], pos[..., k, 2]) for k in range(len(_GATHER))]
+        cols = [conf[..., k] for k in range(len(_GATHER))]
+        return _va_kernel(ARRAY_OPS, joints, cols, plan.has_spine, self.compensate_rotation)
 
-        sl, sr = pos[..., _SL, :], pos[..., _SR, :]
-        torso = np.minimum(conf[..., _SL], conf[..., _SR])
-        if self.compensate_rotation:
-            if plan.has_spine:
-                top, base = pos[..., _TOP, :], pos[..., _BASE, :]
-                torso = np.minimum(torso, np.minimum(conf[..., _TOP], conf[..., _BASE]))
-            else:
-                # Sets without a spine (BlazePose): mid-shoulders over mid-hips is the same torso axis.
-                top = 0.5 * (sl + sr)
-                base = 0.5 * (pos[..., _HL, :] + pos[..., _HR, :])
-                torso = np.minimum(torso, np.minimum(conf[..., _HL], conf[..., _HR]))
-            to_body = np.swapaxes(body_rotation(sl, sr, top, base), -1, -2)
-            # Arm and forearm vectors of both arms, (..., 4, 3), expressed in the body frame.
-            segs = pos[..., _SEG_END, :] - pos[..., _SEG_START, :]
-            segs = np.einsum("...ij,...sj->...si", to_body, segs)
+
+def _stack(first: list[Any], second: list[Any], segs: list[tuple[Any, Any, Any]]) -> tuple[
+    FloatArray, FloatArray, FloatArray
+]:  # fmt: skip
+    """The kernel's per-channel arrays as (..., 8), (..., 8) and the segments as (..., 4, 3)."""
+    return (
+        np.stack(first, axis=-1),
+        np.stack(second, axis=-1),
+        np.stack([np.stack(v, axis=-1) for v in segs], axis=-2),
+    )
+
+
+class _FloatOps:
+    """The few operations of :func:`_va_kernel` that are not arithmetic, on Python floats (one frame)."""
+
+    minimum = staticmethod(min)
+
+    @staticmethod
+    def unit(x: float, y: float, z: float) -> tuple[float, float, float]:
+        n = math.sqrt(x * x + y * y + z * z)
+        return (x / n, y / n, z / n) if n > 1e-9 else _NAN3
+
+    @staticmethod
+    def ratio(a: float, b: float) -> float:
+        """``a / b`` where ``b > 0``, else NaN."""
+        return a / b if b > 0.0 else math.nan
+
+    @staticmethod
+    def clip1(c: float) -> float:
+        return min(max(c, -1.0), 1.0)  # NaN stays NaN, as np.clip
+
+    @staticmethod
+    def where(cond: bool, a: Any, b: Any) -> Any:
+        return a if cond else b
+
+    sqrt = staticmethod(math.sqrt)
+
+
+class _ArrayOps:
+    """The same operations on numpy arrays (a recording, element-wise over its frames)."""
+
+    minimum = staticmethod(np.minimum)
+    sqrt = staticmethod(np.sqrt)
+
+    @staticmethod
+    def unit(x: FloatArray, y: FloatArray, z: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
+        n = np.sqrt(x * x + y * y + z * z)
+        ok = n > 1e-9
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(ok, x / n, np.nan), np.where(ok, y / n, np.nan), np.where(ok, z / n, np.nan)
+
+    @staticmethod
+    def ratio(a: FloatArray, b: FloatArray) -> FloatArray:
+        with np.errstate(invalid="ignore", divide="ignore"):
+            return np.where(b > 0.0, a / b, np.nan)
+
+    @staticmethod
+    def clip1(c: FloatArray) -> FloatArray:
+        return np.clip(c, -1.0, 1.0)
+
+    @staticmethod
+    def where(cond: Any, a: Any, b: Any) -> Any:
+        return np.where(cond, a, b)
+
+
+FLOAT_OPS, ARRAY_OPS = _FloatOps(), _ArrayOps()
+_NAN3 = (math.nan, math.nan, math.nan)
+
+
+def _va_kernel(ops: Any, joints: list[Any], conf: list[Any], has_spine: bool, compensate: bool) -> tuple[
+    list[Any], list[Any], list[tuple[Any, Any, Any]], list[Any]
+]:  # fmt: skip
+    """The VA, written once for one frame (Python floats, ``ops = FLOAT_OPS``) or a recording (arrays over its
+    frames, ``ARRAY_OPS``): per channel the two components its angle is measured on, the four segments in the
+    body frame, and per channel its confidence.
+
+    ``joints`` are the :data:`_GATHER` joints as (x, y, z) components, NaN where missing, ``conf`` their
+    confidences (0 where missing). Only ``+ - *`` and ``ops`` appear here, so both paths do the same
+    operations in the same order."""
+    sl, sr = joints[_SL], joints[_SR]
+    mn = ops.minimum
+    torso = mn(conf[_SL], conf[_SR])
+    segs = []
+    for a, b in ((_SR, _ER), (_ER, _WR), (_SL, _EL), (_EL, _WL)):
+        (a0, a1, a2), (b0, b1, b2) = joints[a], joints[b]
+        segs.append((b0 - a0, b1 - a1, b2 - a2))
+    if compensate:
+        if has_spine:
+            top, base = joints[_TOP], joints[_BASE]
+            torso = mn(torso, mn(conf[_TOP], conf[_BASE]))
         else:
-            torso = np.ones_like(torso)
-            segs = pos[..., _SEG_END, :] - pos[..., _SEG_START, :]
-        x, y, z = segs[..., 0], segs[..., 1], segs[..., 2]
-        # Per segment: arm -> (alpha: (y, z), beta: (x, y)); forearm -> (gamma: (x, z), delta: (y, z)).
-        first = np.stack(
-            [y[..., 0], x[..., 0], x[..., 1], y[..., 1], y[..., 2], x[..., 2], x[..., 3], y[..., 3]], -1
-        )
-        second = np.stack(
-            [z[..., 0], y[..., 0], z[..., 1], z[..., 1], z[..., 2], y[..., 2], z[..., 3], z[..., 3]], -1
-        )
-        seg_conf = np.minimum(conf[..., _SEG_START], conf[..., _SEG_END])
-        seg_conf = np.minimum(seg_conf, torso[..., None])
-        return first, second, segs, seg_conf[..., _CHANNEL_SEG]
+            # Sets without a spine (BlazePose): mid-shoulders over mid-hips is the same torso axis.
+            hl, hr = joints[_HL], joints[_HR]
+            top = (0.5 * (sl[0] + sr[0]), 0.5 * (sl[1] + sr[1]), 0.5 * (sl[2] + sr[2]))
+            base = (0.5 * (hl[0] + hr[0]), 0.5 * (hl[1] + hr[1]), 0.5 * (hl[2] + hr[2]))
+            torso = mn(torso, mn(conf[_HL], conf[_HR]))
+        # The body's axes (vectorize.paper.body_rotation): x along the shoulders, y the spine made orthogonal
+        # to it, z = x cross y; each segment expressed in them is the paper's "equal and opposite" rotation.
+        x0, x1, x2 = ops.unit(sr[0] - sl[0], sr[1] - sl[1], sr[2] - sl[2])
+        u0, u1, u2 = top[0] - base[0], top[1] - base[1], top[2] - base[2]
+        d = u0 * x0 + u1 * x1 + u2 * x2
+        y0, y1, y2 = ops.unit(u0 - d * x0, u1 - d * x1, u2 - d * x2)
+        z0, z1, z2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+        segs = [
+            (x0 * v0 + x1 * v1 + x2 * v2, y0 * v0 + y1 * v1 + y2 * v2, z0 * v0 + z1 * v1 + z2 * v2)
+            for v0, v1, v2 in segs
+        ]
+    else:
+        torso = 1.0 if not isinstance(torso, np.ndarray) else np.ones_like(torso)
+    (ax, ay, az), (fx, fy, fz), (bx, by, bz), (gx, gy, gz) = segs
+    # Per segment: arm -> (alpha: (y, z), beta: (x, y)); forearm -> (gamma: (x, z), delta: (y, z)).
+    first = [ay, ax, fx, fy, by, bx, gx, gy]
+    second = [az, ay, fz, fz, bz, by, gz, gz]
+    seg_conf = [mn(mn(conf[a], conf[b]), torso) for a, b in ((_SR, _ER), (_ER, _WR), (_SL, _EL), (_EL, _WL))]
+    return first, second, segs, [seg_conf[k] for k in _CHANNEL_SEG_LIST]
+
+
+def _cos_to_axis(ops: Any, first: list[Any], second: list[Any]) -> Any:
+    """Per channel the cosine of the angle between (first, second) and the paper's axis (0, 100), clipped to
+    [-1, 1] (NaN for a zero-length projection): ``angle_between``'s arithmetic before its arc cosine."""
+    b0, b1 = float(PAPER_AXIS[0]), float(PAPER_AXIS[1])
+    bb = b0 * b0 + b1 * b1
+    out = [
+        ops.clip1(ops.ratio(a0 * b0 + a1 * b1, ops.sqrt((a0 * a0 + a1 * a1) * bb)))
+        for a0, a1 in zip(first, second, strict=True)
+    ]
+    return np.stack(out, axis=-1) if isinstance(out[0], np.ndarray) else out
 
 
 def _ratio2(first: FloatArray, second: FloatArray, segs: FloatArray) -> FloatArray:
@@ -208,6 +358,7 @@ _SEG_START = np.array([_SR, _ER, _SL, _EL])
 _SEG_END = np.array([_ER, _WR, _EL, _WL])
 # Which segment each output channel comes from (right alpha, beta, gamma, delta, left ...).
 _CHANNEL_SEG = np.array([0, 0, 1, 1, 2, 2, 3, 3])
+_CHANNEL_SEG_LIST: list[int] = _CHANNEL_SEG.tolist()
 
 
 @dataclass(frozen=True)
@@ -215,6 +366,7 @@ class _Plan:
     columns: NDArray[np.intp]
     present: NDArray[np.bool_]
     has_spine: bool
+    present_list: tuple[bool, ...] = ()
 
 
 _PLANS: dict[JointSet, _Plan] = {}
@@ -228,6 +380,7 @@ def _plan(joint_set: JointSet) -> _Plan:
         names = [_FALLBACK[j] if not joint_set.has(j) and j in _FALLBACK else j for j in _GATHER]
         present = np.array([joint_set.has(j) for j in names])
         columns = np.array([joint_set.index(j) if joint_set.has(j) else 0 for j in names], dtype=np.intp)
-        plan = _Plan(columns, present, joint_set.has("SpineShoulder") and joint_set.has("SpineBase"))
+        has_spine = joint_set.has("SpineShoulder") and joint_set.has("SpineBase")
+        plan = _Plan(columns, present, has_spine, tuple(present.tolist()))
         _PLANS[joint_set] = plan
     return plan
