@@ -1,6 +1,10 @@
 """Pipeline speed and wire figures: per-frame cost (skeleton in, bytes out), batch throughput, link use.
 
-    .venv/bin/python bench/pipeline.py [--repeat 20] [--json out.json]
+    .venv/bin/python bench/pipeline.py [--repeat 20] [--json out.json] [--against main]
+
+``--against REV`` also measures the per-frame cost of git revision REV's code side by side with this tree's:
+REV's ``src/`` is taken with ``git archive`` into a temporary directory, and both trees run the same worker
+(this script's ``--worker``) in alternating subprocess rounds, so the machine's load hits both alike.
 
 Prints a table; with --json also writes the numbers. Timings are wall-clock on a shared machine: read them
 as orders of magnitude, and compare rows of one run with each other rather than across runs.
@@ -12,6 +16,10 @@ import argparse
 import contextlib
 import io
 import json
+import os
+import subprocess
+import sys
+import tarfile
 import tempfile
 import time
 from pathlib import Path
@@ -72,6 +80,51 @@ def retarget_cost(repeat: int) -> dict[str, dict[str, float]]:
     return out
 
 
+RETARGETERS = ("paper", "kinematic")
+
+
+def worker(repeat: int) -> None:
+    """Print, as JSON, the per-frame cost (us) of process() for each retargeter with the default filter:
+    what ``--against`` runs in each tree (only APIs that main has too)."""
+    frames = list(read_skeletons(DEMO_RECORDING))
+    pipes = {r: build_pipeline(PipelineSpec(robot=str(ROBOT), retarget=r)) for r in RETARGETERS}
+    cost: dict[str, list[float]] = {r: [] for r in pipes}
+    for _ in range(repeat):
+        for r, pipe in pipes.items():
+            pipe.reset()
+            for sk in frames:
+                t0 = time.perf_counter()
+                pipe.process(sk)
+                cost[r].append((time.perf_counter() - t0) * 1e6)
+    print(json.dumps(cost))
+
+
+def against(rev: str, repeat: int, rounds: int = 4) -> dict[str, dict[str, float]]:
+    """Per-frame median and p99 (us) of this tree and of git revision ``rev``, in alternating rounds."""
+    with tempfile.TemporaryDirectory() as tmp:
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "src"], check=True, capture_output=True)
+        with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
+            tar.extractall(tmp, filter="data")
+        trees = {rev: str(Path(tmp) / "src"), "this tree": str(ROOT / "src")}
+        cost: dict[str, dict[str, list[float]]] = {t: {r: [] for r in RETARGETERS} for t in trees}
+        for _ in range(rounds):
+            for tree, src in trees.items():
+                env = dict(os.environ, PYTHONPATH=src)
+                passes = str(max(1, repeat // rounds))
+                cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", "--repeat", passes]
+                out = subprocess.run(cmd, env=env, cwd=ROOT, check=True, capture_output=True, text=True).stdout
+                for r, c in json.loads(out.splitlines()[-1]).items():
+                    cost[tree][r].extend(c)
+    table: dict[str, dict[str, float]] = {}
+    for tree, by_r in cost.items():
+        for r, c in by_r.items():
+            us = np.array(c)
+            table[f"{tree}: {r}"] = {
+                "frames": len(us), "median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
+            }  # fmt: skip
+    return table
+
+
 def longest_msr() -> Path | None:
     if not MSR.is_dir():
         return None
@@ -112,7 +165,12 @@ def main_bench() -> None:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--repeat", type=int, default=20, help="passes over the 197-frame recording")
     ap.add_argument("--json", default=None)
+    ap.add_argument("--against", metavar="REV", default=None, help="also measure git revision REV (e.g. main)")
+    ap.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.worker:
+        worker(args.repeat)
+        return
 
     results: dict[str, object] = {"per_frame": {}}
     print("per-frame cost, whole pipeline for 8 servos (VA, filter, map, safety, encode), KERAAL Kinect v2 sample")
@@ -129,6 +187,22 @@ def main_bench() -> None:
         r = rc[name]
         print(f"  {name:12s} {r['frames']:7d} {r['median_us']:10.1f} {r['p99_us']:8.1f}")
     print(f"  kinematic / paper: median x{rc['ratio']['median_us']:.2f}, p99 x{rc['ratio']['p99_us']:.2f}")
+
+    if args.against:
+        print(f"per-frame cost, default filter, this tree against {args.against} (alternating subprocess rounds)")
+        print(f"  {'tree: retargeter':28s} {'frames':>7s} {'median us':>10s} {'p99 us':>8s}")
+        table = against(args.against, args.repeat)
+        results["against"] = {"rev": args.against, **table}
+        for name, r in table.items():
+            print(f"  {name:28s} {r['frames']:7d} {r['median_us']:10.1f} {r['p99_us']:8.1f}")
+        base, now = f"{args.against}: ", "this tree: "
+        for r in RETARGETERS:
+            a, b = table[base + r], table[now + r]
+            print(f"  {r}: this tree / {args.against}: median x{b['median_us'] / a['median_us']:.2f}, "
+                  f"p99 x{b['p99_us'] / a['p99_us']:.2f}")  # fmt: skip
+        k, p = table[now + "kinematic"], table[base + "paper"]
+        print(f"  kinematic (this tree) / paper ({args.against}): median x{k['median_us'] / p['median_us']:.2f}, "
+              f"p99 x{k['p99_us'] / p['p99_us']:.2f}")  # fmt: skip
 
     path = longest_msr()
     if path is None:

@@ -544,13 +544,23 @@ def solve_arm(
 def _solve_single(
     solver: ArmSolver, u: FloatArray, f: FloatArray, prev: FloatArray, singular_tol: float, reach_tol: float
 ) -> IKResult:
-    """One pose, without the broadcasting: the pipeline's case."""
-    uu = _unit((float(u[0]), float(u[1]), float(u[2])))
-    ff = _unit((float(f[0]), float(f[1]), float(f[2])))
+    """One pose, without the broadcasting."""
+    q, reached, err = solve_floats(
+        solver, (float(u[0]), float(u[1]), float(u[2])), (float(f[0]), float(f[1]), float(f[2])),
+        [float(x) for x in prev], singular_tol, reach_tol,
+    )  # fmt: skip
+    return IKResult(q=np.array(q, dtype=np.float64), reachable=np.array(reached), error=np.array(err))
+
+
+def solve_floats(
+    solver: ArmSolver, u: Vec, f: Vec, prev: list[float], singular_tol: float = 0.05, reach_tol: float = 0.05
+) -> tuple[list[float], bool, float]:
+    """``ArmChain.solve`` of one pose on Python floats (the pipeline's case): ``q``, whether it was reached, and
+    its error. Directions need not be unit; not finite ones keep ``prev`` and are unreachable."""
+    uu, ff = _unit(u), _unit(f)
     if not all(math.isfinite(x) for x in (*uu, *ff)):
-        return IKResult(q=np.array(prev, dtype=np.float64), reachable=np.array(False), error=np.array(math.nan))
-    q, reached, err = solver.solve_one(uu, ff, [float(x) for x in prev], singular_tol, reach_tol)
-    return IKResult(q=np.array(q), reachable=np.array(reached), error=np.array(err))
+        return list(prev), False, math.nan
+    return solver.solve_one(uu, ff, prev, singular_tol, reach_tol)
 
 
 def solve_path(

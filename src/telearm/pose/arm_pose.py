@@ -13,11 +13,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
-from telearm.pose.body_frame import BodyFrame, body_frame, unit
+from telearm.elementwise import ARRAYS, FLOATS, NAN3
+from telearm.pose.body_frame import BodyFrame, body_frame, frame_kernel
 from telearm.skeleton import JointSet, usable
 
 FloatArray = NDArray[np.float64]
@@ -69,6 +71,7 @@ def arm_joints(
 #: Segment start and end among the six arm joints.
 SEG_START = np.array([0, 1, 3, 4])
 SEG_END = np.array([1, 2, 4, 5])
+_SEGS: list[tuple[int, int]] = list(zip(SEG_START.tolist(), SEG_END.tolist(), strict=True))
 
 
 @dataclass(frozen=True)
@@ -89,16 +92,42 @@ class ArmPose:
 
 
 def pose_from_joints(joints: FloatArray, joint_conf: FloatArray, frame: BodyFrame) -> ArmPose:
-    """The arm pose from the six arm joints (sensor frame) and a body frame."""
-    segs = joints[..., SEG_END, :] - joints[..., SEG_START, :]
-    lengths = np.sqrt(np.einsum("...si,...si->...s", segs, segs))
-    dirs = unit(frame.to_body(segs))
-    conf = np.minimum(joint_conf[..., SEG_START], joint_conf[..., SEG_END])
-    conf = np.minimum(conf, frame.confidence[..., None])
-    good = (conf > 0) & np.isfinite(dirs).all(axis=-1)
+    """The arm pose from the six arm joints (sensor frame) and a body frame: :func:`pose_kernel` on one array
+    per component."""
+    R = frame.rotation
+    axes = [(R[..., 0, k], R[..., 1, k], R[..., 2, k]) for k in range(3)]
+    jts = [(joints[..., k, 0], joints[..., k, 1], joints[..., k, 2]) for k in range(6)]
+    dirs, conf, lengths = pose_kernel(ARRAYS, axes, frame.confidence, jts, [joint_conf[..., k] for k in range(6)])
     return ArmPose(
-        np.where(good[..., None], dirs, np.nan), np.where(good, conf, 0.0), np.where(good, lengths, np.nan)
+        np.stack([np.stack(d, axis=-1) for d in dirs], axis=-2),
+        np.stack(conf, axis=-1),
+        np.stack(lengths, axis=-1),
     )
+
+
+def pose_kernel(
+    ops: Any, axes: Any, frame_conf: Any, joints: list[Any], conf: list[Any]
+) -> tuple[list[tuple[Any, Any, Any]], list[Any], list[Any]]:
+    """The arm pose written once, for one frame (``ops = elementwise.FLOATS``) or a recording (``ARRAYS``): per
+    segment its unit direction in the body frame (NaN where it has none), its confidence (0 there) and its
+    length in metres (NaN there), from the body axes (``body_frame.frame_kernel``) and the six arm joints as
+    (x, y, z) components (NaN where missing, confidence 0)."""
+    (x0, x1, x2), (y0, y1, y2), (z0, z1, z2) = axes
+    mn, where, fin, nan = ops.minimum, ops.where, ops.isfinite, math.nan
+    dirs, confs, lengths = [], [], []
+    for a, b in _SEGS:
+        (a0, a1, a2), (b0, b1, b2) = joints[a], joints[b]
+        v0, v1, v2 = b0 - a0, b1 - a1, b2 - a2
+        length = ops.sqrt(v0 * v0 + v1 * v1 + v2 * v2)
+        d0, d1, d2 = ops.unit(
+            x0 * v0 + x1 * v1 + x2 * v2, y0 * v0 + y1 * v1 + y2 * v2, z0 * v0 + z1 * v1 + z2 * v2
+        )
+        c = mn(mn(conf[a], conf[b]), frame_conf)
+        good = (c > 0) & fin(d0) & fin(d1) & fin(d2)
+        dirs.append((where(good, d0, nan), where(good, d1, nan), where(good, d2, nan)))
+        confs.append(where(good, c, 0.0))
+        lengths.append(where(good, length, nan))
+    return dirs, confs, lengths
 
 
 def arm_pose(positions: FloatArray, confidence: FloatArray, joint_set: JointSet) -> ArmPose:
@@ -110,8 +139,8 @@ def arm_pose(positions: FloatArray, confidence: FloatArray, joint_set: JointSet)
 
 
 # -- one frame, on floats ---------------------------------------------------------------------------------------
-# The live loop's path: the same arithmetic as arm_pose() (body frame: y the spine, x the hip line made orthogonal
-# to it, the shoulders as fallback), on Python floats. On one frame numpy's per-call cost is most of the work.
+# The live loop's path: arm_pose()'s kernels (frame_kernel, pose_kernel) on Python floats. On one frame numpy's
+# per-call cost is most of the work.
 
 _FRAME_NAMES = ("SpineBase", "SpineShoulder", "HipLeft", "HipRight", "ShoulderLeft", "ShoulderRight")
 
@@ -135,72 +164,31 @@ def _frame_plan(joint_set: JointSet) -> _FramePlan:
     return plan
 
 
-def _sub(a: list[float], b: list[float]) -> list[float]:
-    return [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
-
-
-def _dot(a: list[float], b: list[float]) -> float:
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _unit(v: list[float]) -> list[float] | None:
-    n = math.sqrt(_dot(v, v))
-    return None if not n > 1e-9 or not math.isfinite(n) else [v[0] / n, v[1] / n, v[2] / n]
-
-
 def arm_pose_frame(positions: FloatArray, confidence: FloatArray, joint_set: JointSet) -> ArmPose:
     """:func:`arm_pose` of one frame ``(J, 3)``, computed on floats (the live path)."""
+    dirs, conf, lengths = arm_pose_floats(positions, confidence, joint_set)
+    return ArmPose(np.array([NAN3 if d is None else d for d in dirs]), np.array(conf), np.array(lengths))
+
+
+def arm_pose_floats(
+    positions: FloatArray, confidence: FloatArray, joint_set: JointSet
+) -> tuple[list[list[float] | None], list[float], list[float]]:
+    """:func:`arm_pose_frame` as Python floats: per segment its direction (None where it has none), its
+    confidence (0 there) and its length (NaN there)."""
     plan = _frame_plan(joint_set)
     rows = np.asarray(positions, dtype=np.float64)[plan.gather].tolist()
     cs = np.asarray(confidence, dtype=np.float64)[plan.gather].tolist()
-    ok = [
-        plan.present[k] and cs[k] > 0.0 and all(math.isfinite(v) for v in r) and any(v != 0.0 for v in r)
-        for k, r in enumerate(rows)
-    ]
-    c = [cs[k] if ok[k] else 0.0 for k in range(12)]
-    base, top, hl, hr, sl, sr = rows[:6]
-    frame_conf = 0.0
-    axes = None
-    if ok[0] and ok[1]:
-        up: list[float] | None = _sub(top, base)
-        up_conf = min(c[0], c[1])
-    elif ok[2] and ok[3] and ok[4] and ok[5]:
-        up = [0.5 * (sl[i] + sr[i]) - 0.5 * (hl[i] + hr[i]) for i in range(3)]
-        up_conf = min(c[2], c[3], c[4], c[5])
-    else:
-        up, up_conf = None, 0.0
-    if ok[2] and ok[3]:
-        hint: list[float] | None = _sub(hr, hl)
-        x_conf = min(c[2], c[3])
-    elif ok[4] and ok[5]:
-        hint = _sub(sr, sl)
-        x_conf = min(c[4], c[5])
-    else:
-        hint, x_conf = None, 0.0
-    if up is not None and hint is not None:
-        y = _unit(up)
-        if y is not None:
-            d = _dot(hint, y)
-            x = _unit([hint[0] - d * y[0], hint[1] - d * y[1], hint[2] - d * y[2]])
-            if x is not None:
-                z = [x[1] * y[2] - x[2] * y[1], x[2] * y[0] - x[0] * y[2], x[0] * y[1] - x[1] * y[0]]
-                axes = (x, y, z)
-                frame_conf = min(up_conf, x_conf)
-    dirs = np.full((4, 3), np.nan)
-    conf = np.zeros(4)
-    lengths = np.full(4, np.nan)
-    if axes is None or frame_conf <= 0.0:
-        return ArmPose(dirs, conf, lengths)
-    x, y, z = axes
-    for s, (a, b) in enumerate(zip(SEG_START.tolist(), SEG_END.tolist(), strict=True)):
-        ia, ib = 6 + a, 6 + b
-        if not (ok[ia] and ok[ib]):
-            continue
-        v = _sub(rows[ib], rows[ia])
-        u = _unit([_dot(x, v), _dot(y, v), _dot(z, v)])
-        if u is None:
-            continue
-        dirs[s] = u
-        conf[s] = min(c[ia], c[ib], frame_conf)
-        lengths[s] = math.sqrt(_dot(v, v))
-    return ArmPose(dirs, conf, lengths)
+    isfinite = math.isfinite
+    joints: list[Any] = []
+    conf: list[float] = []
+    for (x, y, z), c, here in zip(rows, cs, plan.present, strict=True):
+        # skeleton.usable, on floats: confident, finite, not all zero
+        if here and c > 0.0 and isfinite(x) and isfinite(y) and isfinite(z) and (x != 0.0 or y != 0.0 or z != 0.0):
+            joints.append((x, y, z))
+            conf.append(c)
+        else:
+            joints.append(NAN3)
+            conf.append(0.0)
+    axes, frame_conf, _ = frame_kernel(FLOATS, joints[:6], conf[:6])
+    dirs, seg_conf, lengths = pose_kernel(FLOATS, axes, frame_conf, joints[6:], conf[6:])
+    return [d if c > 0.0 else None for d, c in zip(dirs, seg_conf, strict=True)], seg_conf, lengths

@@ -18,10 +18,12 @@ The frame's confidence is the lowest confidence of the joints it used (0: no fra
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from telearm.elementwise import ARRAYS
 from telearm.skeleton import JointSet, usable
 
 FloatArray = NDArray[np.float64]
@@ -82,29 +84,43 @@ def _gather(positions: FloatArray, confidence: FloatArray, joint_set: JointSet) 
 
 
 def body_frame(positions: FloatArray, confidence: FloatArray, joint_set: JointSet) -> BodyFrame:
-    """The torso frame of skeleton positions ``(..., J, 3)`` (module docstring), vectorised over leading axes."""
+    """The torso frame of skeleton positions ``(..., J, 3)`` (module docstring), vectorised over leading axes:
+    :func:`frame_kernel` on one array per component."""
     pos, conf = _gather(
         np.asarray(positions, dtype=np.float64), np.asarray(confidence, dtype=np.float64), joint_set
     )
-    spine_ok = (conf[..., _BASE] > 0) & (conf[..., _TOP] > 0)
-    mid_hips = 0.5 * (pos[..., _HL, :] + pos[..., _HR, :])
-    mid_shoulders = 0.5 * (pos[..., _SL, :] + pos[..., _SR, :])
-    up = np.where(spine_ok[..., None], pos[..., _TOP, :] - pos[..., _BASE, :], mid_shoulders - mid_hips)
-    up_conf = np.where(
-        spine_ok,
-        np.minimum(conf[..., _BASE], conf[..., _TOP]),
-        np.min(conf[..., [_HL, _HR, _SL, _SR]], axis=-1),
-    )
-    hips_conf = np.minimum(conf[..., _HL], conf[..., _HR])
+    joints = [(pos[..., k, 0], pos[..., k, 1], pos[..., k, 2]) for k in range(len(FRAME_JOINTS))]
+    axes, c, from_hips = frame_kernel(ARRAYS, joints, [conf[..., k] for k in range(len(FRAME_JOINTS))])
+    rot = np.stack([np.stack(a, axis=-1) for a in axes], axis=-1)
+    good = c > 0
+    return BodyFrame(np.where(good[..., None, None], rot, np.nan), c, from_hips)
+
+
+def frame_kernel(ops: Any, joints: list[Any], conf: list[Any]) -> tuple[tuple[Any, Any, Any], Any, Any]:
+    """The torso frame written once, for one frame (``ops = elementwise.FLOATS``) or a recording (``ARRAYS``).
+
+    ``joints`` are the :data:`FRAME_JOINTS` as (x, y, z) components (NaN where missing), ``conf`` their
+    confidences (0 there). Returns the axes (x, y, z), each (x, y, z) components in sensor coordinates, the
+    frame's confidence (0: no frame; then the axes mean nothing) and whether x came from the hips."""
+    base, top, hl, hr, sl, sr = joints
+    cb, ct, chl, chr_, csl, csr = conf
+    mn, where = ops.minimum, ops.where
+    spine_ok = (cb > 0) & (ct > 0)
+    up = [where(spine_ok, top[i] - base[i], 0.5 * (sl[i] + sr[i]) - 0.5 * (hl[i] + hr[i])) for i in range(3)]
+    up_conf = where(spine_ok, mn(cb, ct), mn(mn(chl, chr_), mn(csl, csr)))
+    hips_conf = mn(chl, chr_)
     from_hips = hips_conf > 0
-    x_hint = np.where(
-        from_hips[..., None], pos[..., _HR, :] - pos[..., _HL, :], pos[..., _SR, :] - pos[..., _SL, :]
-    )
-    x_conf = np.where(from_hips, hips_conf, np.minimum(conf[..., _SL], conf[..., _SR]))
-    rot = frame_from_axes(x_hint, up)
-    c = np.minimum(up_conf, x_conf)
-    good = np.isfinite(rot).all(axis=(-1, -2)) & (c > 0)
-    return BodyFrame(np.where(good[..., None, None], rot, np.nan), np.where(good, c, 0.0), from_hips & good)
+    hint = [where(from_hips, hr[i] - hl[i], sr[i] - sl[i]) for i in range(3)]
+    x_conf = where(from_hips, hips_conf, mn(csl, csr))
+    # y along the spine, x the hint made orthogonal to it, z = x cross y (frame_from_axes, primary "y")
+    y0, y1, y2 = ops.unit(up[0], up[1], up[2])
+    d = hint[0] * y0 + hint[1] * y1 + hint[2] * y2
+    x0, x1, x2 = ops.unit(hint[0] - d * y0, hint[1] - d * y1, hint[2] - d * y2)
+    z0, z1, z2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
+    c = mn(up_conf, x_conf)
+    fin = ops.isfinite
+    good = fin(x0) & fin(x1) & fin(x2) & fin(y0) & fin(y1) & fin(y2) & (c > 0)
+    return ((x0, x1, x2), (y0, y1, y2), (z0, z1, z2)), where(good, c, 0.0), from_hips & good
 
 
 def shoulder_frame(positions: FloatArray, confidence: FloatArray, joint_set: JointSet) -> BodyFrame:

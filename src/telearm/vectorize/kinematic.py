@@ -25,7 +25,7 @@ give the same numbers. ``compute`` has no timestamps, so it runs the gate withou
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -35,8 +35,9 @@ from numpy.typing import NDArray
 from telearm.angles import Angles, AngleSequence
 from telearm.filters.base import Filter
 from telearm.kinematics import ArmChain, RobotModel
-from telearm.pose.arm_pose import ARMS, SEGMENTS, ArmPose, arm_pose_frame
-from telearm.pose.body_frame import FRAME_JOINTS, unit
+from telearm.kinematics.ik import solve_floats
+from telearm.pose.arm_pose import ARMS, SEGMENTS, arm_pose_floats
+from telearm.pose.body_frame import FRAME_JOINTS
 from telearm.pose.gate import TrackingGate
 from telearm.skeleton import JointSet, Skeleton, SkeletonSequence
 from telearm.vectorize.base import Vectorizer
@@ -59,6 +60,20 @@ def continuous_filter_params(filter_name: str, params: Mapping[str, Any]) -> dic
 
 #: The direction filter's channels: the 12 components of the four segments' directions.
 _DIRECTION_CHANNELS = tuple(f"{seg}.{c}" for seg in SEGMENTS for c in "xyz")
+
+_NAN3 = (math.nan, math.nan, math.nan)
+
+
+def _unit_rows(flat: list[float]) -> list[Sequence[float] | None]:
+    """The filtered 12 components as four unit directions (``body_frame.unit`` on floats: None where a
+    direction's length is (nearly) zero or not finite)."""
+    out: list[Sequence[float] | None] = []
+    for i in (0, 3, 6, 9):
+        x, y, z = flat[i], flat[i + 1], flat[i + 2]
+        n = math.sqrt(x * x + y * y + z * z)
+        out.append((x / n, y / n, z / n) if n > 1e-9 else None)
+    return out
+
 
 _ARM_INPUTS = (
     "ShoulderRight", "ElbowRight", "WristRight", "HandRight", "ShoulderLeft", "ElbowLeft", "WristLeft", "HandLeft",
@@ -107,8 +122,8 @@ class KinematicRetargeter(Vectorizer):
         self.gate.reset()
         if self.direction_filter is not None:
             self.direction_filter.reset()
-        self._q: dict[str, FloatArray] = {side: chain.zero.copy() for side, chain in self.arms}
-        self._fore: dict[str, FloatArray | None] = {side: None for side, _ in self.arms}
+        self._q: dict[str, list[float]] = {side: chain.zero.tolist() for side, chain in self.arms}
+        self._fore: dict[str, Sequence[float] | None] = {side: None for side, _ in self.arms}
         self.counters = RetargetCounters(
             unreachable={side: 0 for side, _ in self.arms}, solved={side: 0 for side, _ in self.arms}
         )
@@ -143,45 +158,53 @@ class KinematicRetargeter(Vectorizer):
         conf = np.asarray(confidence, dtype=np.float64)
         if self.use_gate:
             conf = self.gate.step(t, pos, conf, joint_set)
-        pose = arm_pose_frame(pos, conf, joint_set)
-        directions = pose.directions  # NaN where unconfident already
+        dirs, seg_conf, _ = arm_pose_floats(pos, conf, joint_set)
         if self.direction_filter is not None:
-            c12 = np.repeat(pose.confidence, 3)
-            directions = unit(self.direction_filter.step(t, directions.reshape(12), c12).reshape(4, 3))
-        return self._solve(directions, pose.confidence)
+            flat = np.array([v for d in dirs for v in (_NAN3 if d is None else d)])
+            c12 = np.array([c for c in seg_conf for _ in range(3)])
+            dirs = _unit_rows(self.direction_filter.step(t, flat, c12).tolist())
+        values, out_conf = self._solve(dirs, seg_conf)
+        return np.array(values), np.array(out_conf)
 
-    def _solve(self, directions: FloatArray, seg_conf: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """Joint angles and confidences from one frame's segment directions (4, 3) and confidences (4,)."""
-        values = np.full(len(self.channels), np.nan)
-        out_conf = np.zeros(len(self.channels))
+    def _solve(
+        self, directions: list[Sequence[float] | None], seg_conf: list[float]
+    ) -> tuple[list[float], list[float]]:
+        """Joint angles and confidences from one frame's segment directions (4: unit (x, y, z), or None where
+        a segment has none) and confidences (4), on Python floats."""
+        values = [math.nan] * len(self.channels)
+        out_conf = [0.0] * len(self.channels)
         self.last_unreachable = 0
-        finite: list[bool] = np.isfinite(directions.sum(axis=-1)).tolist()  # NaN or inf anywhere: not finite
-        confs: list[float] = seg_conf.tolist()
+        isfinite = math.isfinite
+        finite = [d is not None and isfinite(d[0] + d[1] + d[2]) for d in directions]  # NaN or inf anywhere: not
         for k, (side, chain, iu, if_, cols, n_upper) in enumerate(self._plan):
             self._unreachable_arms[k] = False
-            cu, cf = confs[iu], confs[if_]
+            cu, cf = seg_conf[iu], seg_conf[if_]
             if cu <= 0.0 or not finite[iu]:
                 continue
             up = directions[iu]
+            assert up is not None
+            fore: Sequence[float]
             if cf > 0.0 and finite[if_]:
-                fore = directions[if_]
+                fore = directions[if_]  # type: ignore[assignment]
                 self._fore[side] = fore
             else:
                 cf = 0.0
                 last = self._fore[side]
                 fore = last if last is not None else up
-            res = chain.solve(up, fore, self._q[side])
-            q = np.asarray(res.q, dtype=np.float64)
+            q, reachable, _ = solve_floats(
+                chain.solver, (up[0], up[1], up[2]), (fore[0], fore[1], fore[2]), self._q[side]
+            )
             self._q[side] = q
             self.counters.solved[side] += 1
-            if not bool(res.reachable):
+            if not reachable:
                 self.counters.unreachable[side] += 1
                 self.last_unreachable += 1
                 self._unreachable_arms[k] = True
-            c = np.full(len(q), min(cu, cf))
-            c[:n_upper] = cu
-            values[cols] = np.where(c > 0, np.degrees(q), np.nan)
-            out_conf[cols] = c
+            c_fore = min(cu, cf)
+            for j, col in enumerate(range(cols.start, cols.stop)):
+                c = cu if j < n_upper else c_fore
+                values[col] = math.degrees(q[j]) if c > 0 else math.nan
+                out_conf[col] = c
         return values, out_conf
 
     def frame(self, skeleton: Skeleton) -> Angles:
@@ -200,25 +223,22 @@ class KinematicRetargeter(Vectorizer):
         if self.use_gate:
             gated, rejected = self.gate.run(seq, fresh=fresh)
             conf_in = gated.confidence
-        frames = [arm_pose_frame(seq.positions[i], conf_in[i], seq.joint_set) for i in range(n)]
-        pose = ArmPose(
-            np.stack([f.directions for f in frames]).reshape(n, 4, 3),
-            np.stack([f.confidence for f in frames]).reshape(n, 4),
-            np.stack([f.lengths for f in frames]).reshape(n, 4),
-        )
-        directions = pose.directions
+        frames = [arm_pose_floats(seq.positions[i], conf_in[i], seq.joint_set) for i in range(n)]
+        directions: list[list[Sequence[float] | None]] = [d for d, _, _ in frames]
+        seg_conf = [c for _, c, _ in frames]
         if self.direction_filter is not None:
-            c12 = np.repeat(pose.confidence, 3, axis=1)
-            flat = directions.reshape(n, 12)
+            rows = [[v for d in dirs for v in (_NAN3 if d is None else d)] for dirs in directions]
+            flat = np.array(rows, dtype=np.float64).reshape(n, 12)
+            c12 = np.repeat(np.array(seg_conf, dtype=np.float64).reshape(n, 4), 3, axis=1)
             smooth = self.direction_filter.run(
                 AngleSequence(seq.timestamps, flat, c12, _DIRECTION_CHANNELS), fresh=fresh
             )
-            directions = np.stack([unit(v.reshape(4, 3)) for v in smooth.values])
+            directions = [_unit_rows(row) for row in smooth.values.tolist()]
         values = np.empty((n, len(self.channels)))
         conf = np.empty_like(values)
         unreachable = np.zeros((n, len(self.arms)), dtype=np.int64)
         for i in range(n):
-            values[i], conf[i] = self._solve(directions[i], pose.confidence[i])
+            values[i], conf[i] = self._solve(directions[i], seg_conf[i])
             unreachable[i] = self._unreachable_arms
         self._rejected_pf, self._unreachable_pf = rejected, unreachable
         return AngleSequence(seq.timestamps, values, conf, self.channels)

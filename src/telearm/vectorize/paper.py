@@ -30,6 +30,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from telearm.angles import PAPER_CHANNELS
+from telearm.elementwise import ARRAYS, FLOATS, NAN3
 from telearm.skeleton import JointSet, usable
 from telearm.vectorize.base import Vectorizer
 
@@ -125,7 +126,7 @@ class PaperVectorizer(Vectorizer):
         if np.ndim(positions) == 2 and not self.geometric_confidence:
             return self._compute_frame(positions, confidence, joint_set)
         first_k, second_k, segs_k, c_k = self._kernel_on_arrays(positions, confidence, joint_set)
-        cos = _cos_to_axis(ARRAY_OPS, first_k, second_k)
+        cos = _cos_to_axis(ARRAYS, first_k, second_k)
         with np.errstate(invalid="ignore"):
             values: FloatArray = np.degrees(np.arccos(cos))
         c = np.stack(c_k, axis=-1)
@@ -160,10 +161,10 @@ class PaperVectorizer(Vectorizer):
                 joints.append((x, y, z))
                 conf.append(c)
             else:
-                joints.append(_NAN3)
+                joints.append(NAN3)
                 conf.append(0.0)
-        first, second, _, chan_conf = _va_kernel(FLOAT_OPS, joints, conf, plan.has_spine, self.compensate_rotation)
-        cos = _cos_to_axis(FLOAT_OPS, first, second)
+        first, second, _, chan_conf = _va_kernel(FLOATS, joints, conf, plan.has_spine, self.compensate_rotation)
+        cos = _cos_to_axis(FLOATS, first, second)
         with np.errstate(invalid="ignore"):
             deg: list[float] = np.degrees(np.arccos(cos)).tolist()
         values = [v if isfinite(v) else math.nan for v in deg]
@@ -209,7 +210,7 @@ class PaperVectorizer(Vectorizer):
         pos = np.where(conf[..., None] > 0.0, pos, np.nan)
         joints = [(pos[..., k, 0], pos[..., k, 1], pos[..., k, 2]) for k in range(len(_GATHER))]
         cols = [conf[..., k] for k in range(len(_GATHER))]
-        return _va_kernel(ARRAY_OPS, joints, cols, plan.has_spine, self.compensate_rotation)
+        return _va_kernel(ARRAYS, joints, cols, plan.has_spine, self.compensate_rotation)
 
 
 def _stack(first: list[Any], second: list[Any], segs: list[tuple[Any, Any, Any]]) -> tuple[
@@ -223,68 +224,11 @@ def _stack(first: list[Any], second: list[Any], segs: list[tuple[Any, Any, Any]]
     )
 
 
-class _FloatOps:
-    """The few operations of :func:`_va_kernel` that are not arithmetic, on Python floats (one frame)."""
-
-    minimum = staticmethod(min)
-
-    @staticmethod
-    def unit(x: float, y: float, z: float) -> tuple[float, float, float]:
-        n = math.sqrt(x * x + y * y + z * z)
-        return (x / n, y / n, z / n) if n > 1e-9 else _NAN3
-
-    @staticmethod
-    def ratio(a: float, b: float) -> float:
-        """``a / b`` where ``b > 0``, else NaN."""
-        return a / b if b > 0.0 else math.nan
-
-    @staticmethod
-    def clip1(c: float) -> float:
-        return min(max(c, -1.0), 1.0)  # NaN stays NaN, as np.clip
-
-    @staticmethod
-    def where(cond: bool, a: Any, b: Any) -> Any:
-        return a if cond else b
-
-    sqrt = staticmethod(math.sqrt)
-
-
-class _ArrayOps:
-    """The same operations on numpy arrays (a recording, element-wise over its frames)."""
-
-    minimum = staticmethod(np.minimum)
-    sqrt = staticmethod(np.sqrt)
-
-    @staticmethod
-    def unit(x: FloatArray, y: FloatArray, z: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:
-        n = np.sqrt(x * x + y * y + z * z)
-        ok = n > 1e-9
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(ok, x / n, np.nan), np.where(ok, y / n, np.nan), np.where(ok, z / n, np.nan)
-
-    @staticmethod
-    def ratio(a: FloatArray, b: FloatArray) -> FloatArray:
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return np.where(b > 0.0, a / b, np.nan)
-
-    @staticmethod
-    def clip1(c: FloatArray) -> FloatArray:
-        return np.clip(c, -1.0, 1.0)
-
-    @staticmethod
-    def where(cond: Any, a: Any, b: Any) -> Any:
-        return np.where(cond, a, b)
-
-
-FLOAT_OPS, ARRAY_OPS = _FloatOps(), _ArrayOps()
-_NAN3 = (math.nan, math.nan, math.nan)
-
-
 def _va_kernel(ops: Any, joints: list[Any], conf: list[Any], has_spine: bool, compensate: bool) -> tuple[
     list[Any], list[Any], list[tuple[Any, Any, Any]], list[Any]
 ]:  # fmt: skip
-    """The VA, written once for one frame (Python floats, ``ops = FLOAT_OPS``) or a recording (arrays over its
-    frames, ``ARRAY_OPS``): per channel the two components its angle is measured on, the four segments in the
+    """The VA, written once for one frame (Python floats, ``ops = FLOATS``) or a recording (arrays over its
+    frames, ``ARRAYS``): per channel the two components its angle is measured on, the four segments in the
     body frame, and per channel its confidence.
 
     ``joints`` are the :data:`_GATHER` joints as (x, y, z) components, NaN where missing, ``conf`` their
