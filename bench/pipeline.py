@@ -85,8 +85,8 @@ RETARGETERS = ("paper", "kinematic")
 
 def worker(repeat: int) -> None:
     """Print, as JSON, the per-frame cost (us) of process() for each retargeter with the default filter:
-    what ``--against`` runs in each tree (only APIs that main has too)."""
-    frames = list(read_skeletons(DEMO_RECORDING))
+    what ``--against`` runs in each tree (only APIs that main has too), on this tree's copy of the recording."""
+    frames = list(read_skeletons(ROOT / DEMO_RECORDING.relative_to(DEMO_RECORDING.parents[2])))
     pipes = {r: build_pipeline(PipelineSpec(robot=str(ROBOT), retarget=r)) for r in RETARGETERS}
     cost: dict[str, list[float]] = {r: [] for r in pipes}
     for _ in range(repeat):

@@ -24,7 +24,7 @@ import math
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -136,9 +136,9 @@ class Safety:
         return self.map.commands(self.map.rest, np.full(len(self.map.ids), self.rest_speed))
 
 
-@dataclass(frozen=True)
-class FrameResult:
-    """Everything one frame produced, for status lines, recordings and tests."""
+class FrameResult(NamedTuple):
+    """Everything one frame produced, for status lines, recordings and tests (immutable; a named tuple, as a
+    frozen dataclass's ``__init__`` costs several microseconds a frame on the live path)."""
 
     timestamp: float
     raw: Angles
@@ -215,9 +215,8 @@ class Pipeline:
         try:
             if self.vectorizer.stateful:  # one call a frame, in order: raw = what the filter sees
                 src = skeleton if self.joint_smoother is None else self.joint_smoother.step(skeleton)
-                angles = self.vectorizer.frame(src)
-                values = inp = angles.values
-                conf = angles.confidence
+                values, conf = self.vectorizer.frame_values(src)
+                inp = values
                 events = self.vectorizer.events()
             else:
                 values, conf = self.vectorizer.compute(skeleton.positions, skeleton.confidence, skeleton.joint_set)

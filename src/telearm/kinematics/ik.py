@@ -163,6 +163,12 @@ def subproblem2(a1: Vec, a2: Vec, p: Vec, q: Vec) -> tuple[list[tuple[float, flo
     """Both solutions ``(t1, t2)`` of ``R(a1, t1) R(a2, t2) p = q`` for unit vectors (a1 not parallel to a2),
     and how well ``t1`` is defined (the length of ``q`` perpendicular to ``a1``: 0 at the singular pose, where
     ``t1`` is free). When ``q`` is out of the pair's reach the two branches meet at the closest pose."""
+    out, defined, _ = _subproblem2(a1, a2, p, q)
+    return out, defined
+
+
+def _subproblem2(a1: Vec, a2: Vec, p: Vec, q: Vec) -> tuple[list[tuple[float, float]], float, bool]:
+    """:func:`subproblem2`, and whether ``q`` is within the pair's reach (then both branches solve it exactly)."""
     x0, x1, x2 = a1
     y0, y1, y2 = a2
     a12 = x0 * y0 + x1 * y1 + x2 * y2
@@ -172,14 +178,15 @@ def subproblem2(a1: Vec, a2: Vec, p: Vec, q: Vec) -> tuple[list[tuple[float, flo
     beta = (a12 * a1q - a2p) / denom
     n0, n1, n2 = x1 * y2 - x2 * y1, x2 * y0 - x0 * y2, x0 * y1 - x1 * y0
     nn = n0 * n0 + n1 * n1 + n2 * n2
-    g = math.sqrt(max((1.0 - alpha * alpha - beta * beta - 2.0 * alpha * beta * a12) / nn, 0.0))
+    g2 = (1.0 - alpha * alpha - beta * beta - 2.0 * alpha * beta * a12) / nn
+    g = math.sqrt(max(g2, 0.0))
     b0, b1, b2 = alpha * x0 + beta * y0, alpha * x1 + beta * y1, alpha * x2 + beta * y2
     out = []
     for sg in (g, -g):  # sign * g, for the signs +1 and -1
         c = (b0 + sg * n0, b1 + sg * n1, b2 + sg * n2)
         out.append((subproblem1(a1, c, q)[0], subproblem1(a2, p, c)[0]))
     r0, r1, r2 = q[0] - a1q * x0, q[1] - a1q * x1, q[2] - a1q * x2
-    return out, math.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+    return out, math.sqrt(r0 * r0 + r1 * r1 + r2 * r2), g2 >= 0.0
 
 
 def _wrap_near(theta: float, ref: float, lo: float, hi: float) -> tuple[float, bool]:
@@ -414,11 +421,14 @@ class ArmSolver:
         return q
 
     # -- the closed form ----------------------------------------------------------------------------------
-    def _candidates(self, u: Vec, f: Vec, prev: list[float], tol: float) -> tuple[list[list[float]], set[int]]:
-        """The closed form's solutions, and which joints it held at their previous values (singular poses)."""
+    def _candidates(
+        self, u: Vec, f: Vec, prev: list[float], tol: float
+    ) -> tuple[list[list[float]], set[int], bool]:
+        """The closed form's solutions, which joints it held at their previous values (singular poses), and
+        whether every subproblem was within its pair's reach (then every candidate is an exact solution)."""
         a = self.axes
         held: set[int] = set()
-        shoulder, defined = subproblem2(a[0], a[1], self.u0, u)
+        shoulder, defined, exact = _subproblem2(a[0], a[1], self.u0, u)
         if defined < tol:  # gimbal lock: the first shoulder angle is free; keep it
             t1 = subproblem1(a[1], self.u0, _rot(a[0], -prev[0], u))[0]
             shoulder = [(prev[0], t1)]
@@ -436,9 +446,10 @@ class ArmSolver:
             if straight:
                 elbow = [(prev[2], subproblem1(a[3], self.f0, _rot(a[2], -prev[2], f_loc))[0])]
             else:
-                elbow = subproblem2(a[2], a[3], self.f0, f_loc)[0]
+                elbow, _, reached = _subproblem2(a[2], a[3], self.f0, f_loc)
+                exact = exact and reached
             out.extend([t0, t1, t2, t3] for t2, t3 in elbow)
-        return out, held
+        return out, held, exact
 
     def _from_seeds(
         self, inside: list[list[float]], outside: list[list[float]], held: set[int], u: Vec, f: Vec,
@@ -469,14 +480,17 @@ class ArmSolver:
         return self._nearest(prev, [(self.error(c, u, f), c) for c in tries])
 
     def solve_one(
-        self, u: Vec, f: Vec, prev: list[float], singular_tol: float, reach_tol: float
+        self, u: Vec, f: Vec, prev: list[float], singular_tol: float, reach_tol: float, need_error: bool = True
     ) -> tuple[list[float], bool, float]:
+        """``q``, whether the pose was reached, and its error. ``need_error`` False: a pose the exact closed
+        form solved inside the limits with nothing held is reached by construction, and its error (a forward
+        kinematics pass) is not computed (NaN); everything else is the same."""
         if not self.closed_form:  # any other chain: least squares from the previous pose
             q = self.refine(self._clip(prev), u, f, iterations=30)
         else:
             inside: list[list[float]] = []
             outside: list[list[float]] = []
-            cands, held = self._candidates(u, f, prev, singular_tol)
+            cands, held, exact = self._candidates(u, f, prev, singular_tol)
             limits = list(zip(prev, self.lower, self.upper, strict=True))
             for cand in cands:
                 q_c = []
@@ -489,6 +503,8 @@ class ArmSolver:
                     q_c.append(near)
                 (inside if all_in else outside).append(q_c)
             q = self._from_seeds(inside, outside, held, u, f, prev)
+            if not need_error and self.exact and inside and exact and not held:
+                return q, True, math.nan  # an exact solution inside the limits: its error is rounding
             if held:  # a held angle costs up to the tolerance, plus the chain's own elbow offset
                 reach_tol = max(reach_tol, singular_tol + 3.0 * self.offset)
                 err = self.error(q, u, f)
@@ -553,14 +569,16 @@ def _solve_single(
 
 
 def solve_floats(
-    solver: ArmSolver, u: Vec, f: Vec, prev: list[float], singular_tol: float = 0.05, reach_tol: float = 0.05
-) -> tuple[list[float], bool, float]:
+    solver: ArmSolver, u: Vec, f: Vec, prev: list[float], singular_tol: float = 0.05, reach_tol: float = 0.05,
+    need_error: bool = True,
+) -> tuple[list[float], bool, float]:  # fmt: skip
     """``ArmChain.solve`` of one pose on Python floats (the pipeline's case): ``q``, whether it was reached, and
-    its error. Directions need not be unit; not finite ones keep ``prev`` and are unreachable."""
+    its error (see ``ArmSolver.solve_one`` for ``need_error``). Directions need not be unit; not finite ones keep
+    ``prev`` and are unreachable."""
     uu, ff = _unit(u), _unit(f)
     if not all(math.isfinite(x) for x in (*uu, *ff)):
         return list(prev), False, math.nan
-    return solver.solve_one(uu, ff, prev, singular_tol, reach_tol)
+    return solver.solve_one(uu, ff, prev, singular_tol, reach_tol, need_error)
 
 
 def solve_path(

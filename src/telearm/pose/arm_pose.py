@@ -12,6 +12,7 @@ NaN. Column names in CSV files are ``<prefix>.<arm>.<upper|fore>.<x|y|z>`` (:fun
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -172,7 +173,7 @@ def arm_pose_frame(positions: FloatArray, confidence: FloatArray, joint_set: Joi
 
 def arm_pose_floats(
     positions: FloatArray, confidence: FloatArray, joint_set: JointSet
-) -> tuple[list[list[float] | None], list[float], list[float]]:
+) -> tuple[list[Sequence[float] | None], list[float], list[float]]:
     """:func:`arm_pose_frame` as Python floats: per segment its direction (None where it has none), its
     confidence (0 there) and its length (NaN there)."""
     plan = _frame_plan(joint_set)

@@ -50,8 +50,13 @@ class Vectorizer(ABC):
         """
 
     def frame(self, skeleton: Skeleton) -> Angles:
-        values, conf = self.compute(skeleton.positions, skeleton.confidence, skeleton.joint_set)
+        values, conf = self.frame_values(skeleton)
         return Angles(skeleton.timestamp, values, conf, self.channels)
+
+    def frame_values(self, skeleton: Skeleton) -> tuple[FloatArray, FloatArray]:
+        """``frame``'s values and confidences as arrays, without the ``Angles`` (the live loop's call: it builds
+        the frame's ``Angles`` once, for its result)."""
+        return self.compute(skeleton.positions, skeleton.confidence, skeleton.joint_set)
 
     def sequence(self, seq: SkeletonSequence, *, fresh: bool = True) -> AngleSequence:
         """A whole recording; ``fresh`` matters only to stateful vectorizers (False: continue the last call)."""

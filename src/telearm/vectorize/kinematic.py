@@ -32,7 +32,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from telearm.angles import Angles, AngleSequence
+from telearm.angles import AngleSequence
 from telearm.filters.base import Filter
 from telearm.kinematics import ArmChain, RobotModel
 from telearm.kinematics.ik import solve_floats
@@ -192,7 +192,7 @@ class KinematicRetargeter(Vectorizer):
                 last = self._fore[side]
                 fore = last if last is not None else up
             q, reachable, _ = solve_floats(
-                chain.solver, (up[0], up[1], up[2]), (fore[0], fore[1], fore[2]), self._q[side]
+                chain.solver, (up[0], up[1], up[2]), (fore[0], fore[1], fore[2]), self._q[side], need_error=False
             )
             self._q[side] = q
             self.counters.solved[side] += 1
@@ -207,9 +207,8 @@ class KinematicRetargeter(Vectorizer):
                 out_conf[col] = c
         return values, out_conf
 
-    def frame(self, skeleton: Skeleton) -> Angles:
-        values, conf = self.step(skeleton.timestamp, skeleton.positions, skeleton.confidence, skeleton.joint_set)
-        return Angles(skeleton.timestamp, values, conf, self.channels)
+    def frame_values(self, skeleton: Skeleton) -> tuple[FloatArray, FloatArray]:
+        return self.step(skeleton.timestamp, skeleton.positions, skeleton.confidence, skeleton.joint_set)
 
     def sequence(self, seq: SkeletonSequence, *, fresh: bool = True) -> AngleSequence:
         """A whole recording from a fresh state: the same numbers as ``frame`` on each frame in turn (the same
