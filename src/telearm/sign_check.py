@@ -112,9 +112,9 @@ def pose_servo(model: RobotModel, directions: FloatArray) -> tuple[FloatArray, N
     clamped."""
     assert model.robot is not None
     va = KinematicRetargeter(model, use_gate=False)
-    values, _ = va._solve(np.asarray(directions, dtype=np.float64), np.ones(len(SEGMENTS)))
+    values, _ = va._solve(np.asarray(directions, dtype=np.float64).tolist(), [1.0] * len(SEGMENTS))
     smap = ServoMap(model.robot, va.channels)
-    servo, clamped = smap.apply(values)
+    servo, clamped = smap.apply(np.array(values))
     rest = np.array([s.rest for s in model.robot.servos])
     return np.where(np.isfinite(servo), servo, rest), clamped & np.isfinite(servo)
 
