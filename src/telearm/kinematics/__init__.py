@@ -5,12 +5,13 @@ directions unit vectors in the body frame (x from the left to the right shoulder
 """
 
 from telearm.kinematics.chain import ArmChain, ArmSegments
-from telearm.kinematics.ik import IKResult, solve_path
+from telearm.kinematics.ik import Continuity, IKResult, solve_path
 from telearm.kinematics.model import RobotModel, load_robot_model, model_from_robot
 
 __all__ = [
     "ArmChain",
     "ArmSegments",
+    "Continuity",
     "IKResult",
     "RobotModel",
     "load_robot_model",

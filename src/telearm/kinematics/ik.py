@@ -22,6 +22,16 @@ Limits: when no exact solution is inside the limits, the nearest reachable pose 
 ``reachable = False``; of poses that miss about equally, the one nearest the previous pose, so a target out of
 reach does not flip the arm between branches.
 
+Continuity in joint space (:class:`Continuity`): picking the candidate nearest the previous pose keeps the
+segments continuous, but where the limits cut a branch off (a pose out of reach, then back in reach only on
+another branch) the nearest candidate can be half a turn away, and the servos would swing the whole arm through
+it in one frame. So a solution more than ``max_step`` from the previous pose in any joint is first replaced by
+the previous branch's own nearest pose (least squares from the previous pose, inside the limits), kept while
+it misses the target by at most ``hold_error``; only a branch that much better is switched to, and then at
+most ``max_step`` a joint a frame (the frames of the move count as out of reach). It applies only where the
+previous pose is where the arm is (``continuous``: the pipeline, ``solve_path(continuous=True)``), never to a
+one-shot solve.
+
 The solver works one pose at a time on plain floats: the pipeline solves one frame at a time, where numpy's
 per-call overhead would cost more than the arithmetic. Poses on leading axes are solved one after another.
 """
@@ -68,6 +78,19 @@ class ArmChain(Protocol):
     def zero(self) -> FloatArray: ...
     @property
     def solver(self) -> ArmSolver: ...
+
+
+@dataclass(frozen=True)
+class Continuity:
+    """How far the solver may move a joint in one solve, and how much pose error it accepts to stay on the
+    previous branch rather than jump (radians; module doc)."""
+
+    max_step: float = math.radians(45.0)
+    hold_error: float = math.radians(10.0)
+
+
+#: The solver's rule unless a chain's solver is given another (None: the nearest candidate, however far).
+DEFAULT_CONTINUITY: Continuity | None = Continuity()
 
 
 @dataclass(frozen=True)
@@ -236,6 +259,8 @@ class ArmSolver:
     """One chain's inverse kinematics on plain floats (built once per chain, see ``ArmChain.solve``)."""
 
     def __init__(self, chain: ArmChain) -> None:
+        #: the joint-space continuity rule (module doc); None: the nearest candidate, however far
+        self.continuity: Continuity | None = DEFAULT_CONTINUITY
         self.J = chain.n_joints
         self.n_upper = chain.n_upper
         self.axes = [_vec(a) for a in chain.axes]
@@ -480,11 +505,54 @@ class ArmSolver:
         return self._nearest(prev, [(self.error(c, u, f), c) for c in tries])
 
     def solve_one(
-        self, u: Vec, f: Vec, prev: list[float], singular_tol: float, reach_tol: float, need_error: bool = True
-    ) -> tuple[list[float], bool, float]:
+        self, u: Vec, f: Vec, prev: list[float], singular_tol: float, reach_tol: float, need_error: bool = True,
+        continuous: bool = False,
+    ) -> tuple[list[float], bool, float]:  # fmt: skip
         """``q``, whether the pose was reached, and its error. ``need_error`` False: a pose the exact closed
         form solved inside the limits with nothing held is reached by construction, and its error (a forward
-        kinematics pass) is not computed (NaN); everything else is the same."""
+        kinematics pass) is not computed (NaN); everything else is the same. ``continuous``: ``prev`` is the
+        pose the arm is at (the last frame's solution), so the continuity rule applies (module doc)."""
+        q, reached, err = self._solve_nearest(u, f, prev, singular_tol, reach_tol, need_error)
+        rule = self.continuity
+        if not continuous or rule is None or self._step(q, prev) <= rule.max_step:
+            return q, reached, err
+        return self._continue(q, u, f, prev, reach_tol, rule)
+
+    def _step(self, q: list[float], prev: list[float]) -> float:
+        return max(abs(a - b) for a, b in zip(q, prev, strict=False))
+
+    def _continue(
+        self, q: list[float], u: Vec, f: Vec, prev: list[float], reach_tol: float, rule: Continuity
+    ) -> tuple[list[float], bool, float]:
+        """``q`` is more than ``rule.max_step`` from ``prev``: stay on the previous branch while it misses by at
+        most ``rule.hold_error``, else move towards ``q`` by ``rule.max_step`` (module doc)."""
+        start = self._clip(prev)
+        stay = self.refine(start, u, f, iterations=10)
+        step_stay = self._step(stay, prev)
+        if step_stay > rule.max_step:  # least squares went far too: the part of its way a frame allows
+            stay = self._towards(start, stay, rule.max_step)
+        err_stay = self.error(stay, u, f)
+        if err_stay <= rule.hold_error:
+            return stay, err_stay <= reach_tol, err_stay
+        moved = self._towards(start, q, rule.max_step)
+        err = self.error(moved, u, f)
+        # the joints that reached their goal may do better for the pose while the others travel
+        travelling = {i for i in range(self.J) if abs(q[i] - start[i]) > rule.max_step}
+        if len(travelling) < self.J:
+            best = self._towards(start, self.refine(moved, u, f, iterations=6, held=travelling), rule.max_step)
+            err_best = self.error(best, u, f)
+            if err_best < err:
+                moved, err = best, err_best
+        return moved, err <= reach_tol, err
+
+    def _towards(self, start: list[float], goal: list[float], step: float) -> list[float]:
+        """From ``start`` towards ``goal``, each joint by at most ``step``."""
+        return self._clip([a + min(max(b - a, -step), step) for a, b in zip(start, goal, strict=True)])
+
+    def _solve_nearest(
+        self, u: Vec, f: Vec, prev: list[float], singular_tol: float, reach_tol: float, need_error: bool
+    ) -> tuple[list[float], bool, float]:
+        """The candidate nearest the previous pose (module doc), however far it is from it."""
         if not self.closed_form:  # any other chain: least squares from the previous pose
             q = self.refine(self._clip(prev), u, f, iterations=30)
         else:
@@ -526,11 +594,13 @@ def solve_arm(
     *,
     singular_tol: float = 0.05,
     reach_tol: float = 0.05,
+    continuous: bool = False,
 ) -> IKResult:
-    """See ``ArmChain.solve``. Poses whose directions are not finite keep ``q_prev`` and are unreachable."""
+    """See ``ArmChain.solve``. Poses whose directions are not finite keep ``q_prev`` and are unreachable.
+    ``continuous``: ``q_prev`` is where the arm is, and the solver's continuity rule applies (module doc)."""
     solver = chain.solver
     if q_prev is not None and np.ndim(upper_dir) == np.ndim(fore_dir) == np.ndim(q_prev) == 1:
-        return _solve_single(solver, upper_dir, fore_dir, q_prev, singular_tol, reach_tol)
+        return _solve_single(solver, upper_dir, fore_dir, q_prev, singular_tol, reach_tol, continuous)
     u_in = np.asarray(upper_dir, dtype=np.float64)
     f_in = np.asarray(fore_dir, dtype=np.float64)
     prev_in = np.asarray(chain.zero if q_prev is None else q_prev, dtype=np.float64)
@@ -546,7 +616,7 @@ def solve_arm(
             ok.append(False)
             errs.append(math.nan)
             continue
-        q, reached, err = solver.solve_one(uu, ff, prev, singular_tol, reach_tol)
+        q, reached, err = solver.solve_one(uu, ff, prev, singular_tol, reach_tol, continuous=continuous)
         qs.append(q)
         ok.append(reached)
         errs.append(err)
@@ -558,40 +628,44 @@ def solve_arm(
 
 
 def _solve_single(
-    solver: ArmSolver, u: FloatArray, f: FloatArray, prev: FloatArray, singular_tol: float, reach_tol: float
-) -> IKResult:
+    solver: ArmSolver, u: FloatArray, f: FloatArray, prev: FloatArray, singular_tol: float, reach_tol: float,
+    continuous: bool,
+) -> IKResult:  # fmt: skip
     """One pose, without the broadcasting."""
     q, reached, err = solve_floats(
         solver, (float(u[0]), float(u[1]), float(u[2])), (float(f[0]), float(f[1]), float(f[2])),
-        [float(x) for x in prev], singular_tol, reach_tol,
+        [float(x) for x in prev], singular_tol, reach_tol, continuous=continuous,
     )  # fmt: skip
     return IKResult(q=np.array(q, dtype=np.float64), reachable=np.array(reached), error=np.array(err))
 
 
 def solve_floats(
     solver: ArmSolver, u: Vec, f: Vec, prev: list[float], singular_tol: float = 0.05, reach_tol: float = 0.05,
-    need_error: bool = True,
+    need_error: bool = True, continuous: bool = False,
 ) -> tuple[list[float], bool, float]:  # fmt: skip
     """``ArmChain.solve`` of one pose on Python floats (the pipeline's case): ``q``, whether it was reached, and
-    its error (see ``ArmSolver.solve_one`` for ``need_error``). Directions need not be unit; not finite ones keep
-    ``prev`` and are unreachable."""
+    its error (see ``ArmSolver.solve_one`` for ``need_error`` and ``continuous``). Directions need not be unit;
+    not finite ones keep ``prev`` and are unreachable."""
     uu, ff = _unit(u), _unit(f)
     if not all(math.isfinite(x) for x in (*uu, *ff)):
         return list(prev), False, math.nan
-    return solver.solve_one(uu, ff, prev, singular_tol, reach_tol, need_error)
+    return solver.solve_one(uu, ff, prev, singular_tol, reach_tol, need_error, continuous)
 
 
 def solve_path(
-    chain: ArmChain, upper_dirs: FloatArray, fore_dirs: FloatArray, q0: FloatArray | None = None, **kw: float
-) -> IKResult:
-    """Solve a sequence (T, 3) frame by frame, each frame's previous pose being the last solution."""
+    chain: ArmChain, upper_dirs: FloatArray, fore_dirs: FloatArray, q0: FloatArray | None = None,
+    continuous: bool = False, **kw: float,
+) -> IKResult:  # fmt: skip
+    """Solve a sequence (T, 3) frame by frame, each frame's previous pose being the last solution.
+    ``continuous``: the arm moves along the path (the pipeline's case), so the solver's continuity rule applies
+    from the second frame on (``q0`` only chooses the first frame's branch)."""
     T = upper_dirs.shape[0]
     qs = np.empty((T, chain.n_joints))
     ok = np.empty(T, dtype=bool)
     err = np.empty(T)
     prev = chain.zero if q0 is None else np.asarray(q0, dtype=np.float64)
     for t in range(T):
-        r = solve_arm(chain, upper_dirs[t], fore_dirs[t], prev, **kw)
+        r = solve_arm(chain, upper_dirs[t], fore_dirs[t], prev, continuous=continuous and t > 0, **kw)
         qs[t], ok[t], err[t] = r.q, r.reachable, r.error
         prev = r.q
     return IKResult(q=qs, reachable=ok, error=err)

@@ -123,6 +123,9 @@ class KinematicRetargeter(Vectorizer):
         if self.direction_filter is not None:
             self.direction_filter.reset()
         self._q: dict[str, list[float]] = {side: chain.zero.tolist() for side, chain in self.arms}
+        #: sides solved since the reset: from then on ``_q`` is where the arm is, and the solver's continuity
+        #: rule (docs/kinematics.md) holds each frame's joint motion near it
+        self._solved: set[str] = set()
         self._fore: dict[str, Sequence[float] | None] = {side: None for side, _ in self.arms}
         self.counters = RetargetCounters(
             unreachable={side: 0 for side, _ in self.arms}, solved={side: 0 for side, _ in self.arms}
@@ -191,10 +194,14 @@ class KinematicRetargeter(Vectorizer):
                 cf = 0.0
                 last = self._fore[side]
                 fore = last if last is not None else up
+            u, f = (up[0], up[1], up[2]), (fore[0], fore[1], fore[2])
             q, reachable, _ = solve_floats(
-                chain.solver, (up[0], up[1], up[2]), (fore[0], fore[1], fore[2]), self._q[side], need_error=False
+                chain.solver, u, f, self._q[side], need_error=False, continuous=side in self._solved
             )
+            if cf <= 0.0:  # the forearm's joints are not sent this frame: their servos stay where they were
+                q = [*q[:n_upper], *self._q[side][n_upper:]]
             self._q[side] = q
+            self._solved.add(side)
             self.counters.solved[side] += 1
             if not reachable:
                 self.counters.unreachable[side] += 1
