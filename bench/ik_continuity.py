@@ -7,7 +7,7 @@ both arms' upper arm and forearm), the flips (a robot segment turning over 30 de
 under 5), and what the servos were told: commanded steps over 60 degrees in one frame, the largest step, and the
 arm-frames out of reach. Cases: KERAAL CTK (Kinect v2 against Vicon), DHP19's test takes with the kinect-v1 and
 the paper noise models, and the mocap skeletons as perfect input (no filter). The rule is switched by the solver's
-default (``telearm.kinematics.ik.DEFAULT_CONTINUITY``), read when a robot's chains are loaded.
+default (``telearm.kinematics.ik.DEFAULT_CONTINUITY``, off in the project), read when a robot's chains are loaded.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ DHP19 = ROOT.parent / "shared" / "data" / "mocap" / "dhp19"
 BIG_STEP_DEG = 60.0
 RULES: dict[str, ik.Continuity | None] = {
     "nearest candidate": None,
-    "continuity (default)": ik.Continuity(),
+    "continuity, 45 deg a frame": ik.Continuity(),
     "continuity, 30 deg a frame": ik.Continuity(max_step=math.radians(30.0)),
 }
 

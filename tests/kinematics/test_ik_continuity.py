@@ -16,9 +16,20 @@ TAKE = ROOT / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
 RULE = Continuity()
 
 
+def _with_rule(rule: Continuity | None = RULE):
+    model = load_robot_model(ROOT / "robots" / "telebot.toml")
+    for arm in model.arms.values():
+        arm.solver.continuity = rule
+    return model
+
+
 @pytest.fixture(scope="module")
 def telebot():
-    return load_robot_model(ROOT / "robots" / "telebot.toml")
+    return _with_rule()
+
+
+def test_the_rule_is_off_by_default():
+    assert load_robot_model(ROOT / "robots" / "telebot.toml").arms["right"].solver.continuity is None
 
 
 @pytest.fixture(scope="module")
@@ -66,8 +77,7 @@ def test_the_take_that_flipped_moves_no_joint_more_than_the_step(telebot, take_s
 
 def test_the_retargeter_commands_no_joint_step_over_the_bound(take_segments):
     seq = take_segments[0]
-    model = load_robot_model(ROOT / "robots" / "telebot.toml")
-    va = KinematicRetargeter(model)
+    va = KinematicRetargeter(_with_rule())
     values = va.sequence(seq).values
     steps = np.abs(np.diff(values, axis=0))
     assert np.nanmax(steps) <= math.degrees(RULE.max_step) + 1e-9
@@ -77,10 +87,7 @@ def test_the_retargeter_commands_no_joint_step_over_the_bound(take_segments):
 
 def test_without_the_rule_the_retargeter_flips(take_segments):
     seq = take_segments[0]
-    model = load_robot_model(ROOT / "robots" / "telebot.toml")
-    for arm in model.arms.values():
-        arm.solver.continuity = None
-    values = KinematicRetargeter(model).sequence(seq).values
+    values = KinematicRetargeter(_with_rule(None)).sequence(seq).values
     assert np.nanmax(np.abs(np.diff(values, axis=0))) > 150.0
 
 

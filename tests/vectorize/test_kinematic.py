@@ -12,7 +12,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "pose"))
 from pose_skeletons import person, rot
 
 from telearm.filters import make_filter
-from telearm.kinematics import Continuity, load_robot_model
+from telearm.kinematics import load_robot_model
 from telearm.pipeline import HOLDING, TRACKING, Pipeline
 from telearm.servo import load_robot
 from telearm.skeleton import CANONICAL, Skeleton, SkeletonSequence
@@ -90,17 +90,11 @@ def test_no_flip_through_the_straight_elbow_and_stream_equals_batch() -> None:
     np.testing.assert_array_equal(batch.values, stream)
     dirs = np.array([_fk(v) for v in batch.values])
     step = np.degrees(np.arccos(np.clip(np.sum(dirs[1:] * dirs[:-1], axis=-1), -1, 1)))
-    # The operator's forearm moves 1.6 degrees a frame; the robot's too, but for the two frames where the
-    # upper-arm rotation turns (spread by the continuity rule): a few degrees there, never a flip.
-    assert np.sort(step.max(axis=1))[-3] < 5.0 and step.max() < 10.0
-    # The upper-arm rotation is free at the straight elbow: it turns from there (to bend outward), and only
-    # there, by at most the rule's step a frame.
+    assert step.max() < 5.0  # the operator's forearm moves 1.6 degrees a frame: so does the robot's
+    # The upper-arm rotation is free at the straight elbow: it turns there (to bend outward), and only there.
     elbow = batch.values[:, va.channels.index("right.elbow")]
-    joint_step = np.abs(np.diff(batch.values[:, :4], axis=0)).max(axis=1)
-    assert joint_step.max() <= np.degrees(Continuity().max_step) + 1e-9
-    jumps = np.flatnonzero(joint_step > 10.0)
-    assert len(jumps) <= 2 and np.all(np.diff(jumps) == 1)
-    assert all(min(abs(elbow[i]), abs(elbow[i + 1])) < 5.0 for i in jumps[:1])
+    jumps = np.flatnonzero(np.abs(np.diff(batch.values[:, :4], axis=0)).max(axis=1) > 10.0)
+    assert len(jumps) <= 1 and all(min(abs(elbow[i]), abs(elbow[i + 1])) < 5.0 for i in jumps)
 
 
 def test_a_rejected_wrist_holds_the_joints_that_need_the_forearm_only() -> None:

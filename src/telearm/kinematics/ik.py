@@ -89,8 +89,10 @@ class Continuity:
     hold_error: float = math.radians(10.0)
 
 
-#: The solver's rule unless a chain's solver is given another (None: the nearest candidate, however far).
-DEFAULT_CONTINUITY: Continuity | None = Continuity()
+#: The rule a chain's solver starts with (None: the nearest candidate, however far). Off by default: on the
+#: KERAAL CTK take the frames of a branch switch cost more pose fidelity than issue 12's goals allow
+#: (docs/kinematics.md); set ``ArmSolver.continuity`` to use it.
+DEFAULT_CONTINUITY: Continuity | None = None
 
 
 @dataclass(frozen=True)

@@ -198,7 +198,8 @@ class KinematicRetargeter(Vectorizer):
             q, reachable, _ = solve_floats(
                 chain.solver, u, f, self._q[side], need_error=False, continuous=side in self._solved
             )
-            if cf <= 0.0:  # the forearm's joints are not sent this frame: their servos stay where they were
+            if cf <= 0.0 and chain.solver.continuity is not None:
+                # the forearm's joints are not sent this frame: the rule's next step starts where their servos are
                 q = [*q[:n_upper], *self._q[side][n_upper:]]
             self._q[side] = q
             self._solved.add(side)
