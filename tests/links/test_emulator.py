@@ -31,12 +31,11 @@ def test_ends_at_the_commanded_positions() -> None:
         cmds = [ServoCommand(i, a, 0.0, 0) for i, a in targets.items()]
         link.write(encode_batch(cmds))
         assert wait_for(lambda: link.counts["OK"] == 1)
-        # Now ramp every servo to 90 at 200 deg/s: the farthest (90 degrees away) takes ~0.45 s.
-        link.write(encode_batch([ServoCommand(i, 90.0, 0.0, 200) for i in targets]))
-        time.sleep(0.1)
-        mid = ctl.snapshot()
-        assert 10.0 < mid[1].current < 90.0  # still ramping
-        assert wait_for(lambda: all(abs(c.current - 90.0) < 1e-9 for c in ctl.snapshot().values()))
+        # Now ramp every servo to 90 at 50 deg/s: the farthest (90 degrees away) takes ~1.8 s, and servo 1 is
+        # seen on its way (polled, not slept on: a loaded machine may stall a sleep for a good part of a second).
+        link.write(encode_batch([ServoCommand(i, 90.0, 0.0, 50) for i in targets]))
+        assert wait_for(lambda: 10.0 < ctl.snapshot()[1].current < 90.0)  # ramping, not jumping
+        assert wait_for(lambda: all(abs(c.current - 90.0) < 1e-9 for c in ctl.snapshot().values()), 10.0)
         pos = link.request(encode_status(), "POS")
         assert [(c.servo_id, c.current, c.target, c.attached) for c in pos.channels] == [
             (i, 90.0, 90.0, True) for i in targets
