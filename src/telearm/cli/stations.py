@@ -90,6 +90,7 @@ def _trace_file(path: str | None) -> contextlib.AbstractContextManager[IO[str] |
 def cmd_robot(args: argparse.Namespace) -> int:
     from telearm.cli.options import robot_path
     from telearm.cli.video import robot_video
+    from telearm.cli.view import robot_view
     from telearm.errors import ParameterError
     from telearm.links.serial_link import SerialLink
     from telearm.net.robot_station import RobotStation, StationTiming, rest_line
@@ -113,8 +114,9 @@ def cmd_robot(args: argparse.Namespace) -> int:
                 handshake_s=args.handshake, watchdog_ms=args.watchdog_ms or None,
                 safe_state=lambda: rest_line(robot, protocol),
             )  # fmt: skip
-            with link:
-                station = RobotStation(robot, link, session, args.name, timing, log, trace)
+            with robot_view(args, robot) as view, link:  # the view starts before the port opens
+                on_sent = view.publish_sent if view is not None else None
+                station = RobotStation(robot, link, session, args.name, timing, log, trace, on_sent)
                 with robot_video(args, session, station.boot, log) as video:
                     log(
                         f"robot {args.name}: {robot.name} on {args.port}, boot {station.boot[:8]}, listening "
@@ -275,7 +277,7 @@ def register(sub: Any) -> None:
         add_pose_options,
         positive_baud,
     )
-    from telearm.cli.view import add_operator_view_options
+    from telearm.cli.view import add_operator_view_options, add_view_options
 
     p = sub.add_parser("keys", help="make a CA and the two stations' certificates for the network stations")
     p.add_argument("--out", default=DEFAULT_KEYS, help="folder to write (default: %(default)s)")
@@ -296,6 +298,7 @@ def register(sub: Any) -> None:
     p.add_argument("--hold-after", type=float, default=0.1, help="seconds without a frame before holding")
     add_link_options(p)
     video.add_robot_options(p)
+    add_view_options(p)
     p.set_defaults(watchdog_ms=300)
     p.add_argument("--max-s", type=float, default=None, help="stop after this many seconds")
     p.set_defaults(func=cmd_robot)

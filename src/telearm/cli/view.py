@@ -88,6 +88,26 @@ def operator_view(args: argparse.Namespace, video: Any) -> Iterator[Any]:
         yield view
 
 
+@contextlib.contextmanager
+def robot_view(args: argparse.Namespace, robot: Any) -> Iterator[Any]:
+    """The robot station's live view when ``--view`` was given (else None): ``robot`` posed by the commands
+    the station sends, each arm coloured by its state. The camera slot stays empty: the page's camera
+    (:class:`telearm.video.page_camera.PageCamera`) relays a received track, and the robot has none."""
+    if not getattr(args, "view", False):
+        yield None
+        return
+    from telearm.skeleton import CANONICAL
+    from telearm.view.frame import ViewLayout
+    from telearm.view.live import optional_view
+
+    layout = ViewLayout(CANONICAL.name, (), tuple(int(s.id) for s in robot.servos), str(robot.source))
+    with optional_view(True, layout, port=args.view_port, title=f"robot {args.name}") as view:
+        yield view
+        if view is not None and view.counts.dropped:
+            c = view.counts
+            print(f"telearm: the view missed {c.dropped} of {c.sent + c.dropped} lines (the view was behind)")
+
+
 def cmd_view(args: argparse.Namespace) -> int:
     from telearm.sources.mcap_io import read_session
     from telearm.view.live import require_view_extra

@@ -17,7 +17,10 @@ Everything runs on the robot's monotonic clock:
   dies, the controller's watchdog detaches or holds the servos by itself;
 * the link paces frames to what the port carries (the newest wins, drops are counted), survives an
   unplugged cable and resends the rest pose on reconnect; the station reports its state to the operator;
-* a few times a second it publishes a :class:`~telearm.net.messages.RobotState` for the operator.
+* a few times a second it publishes a :class:`~telearm.net.messages.RobotState` for the operator;
+* ``on_sent``, when given, is told each command line handed to the link (the targets and servo states it
+  carried), on the thread that sent it and under the step lock: it must not block (the live view hands the
+  record to a non-blocking pipe), and an error in it is traced, never raised into the servo loop.
 """
 
 from __future__ import annotations
@@ -40,6 +43,10 @@ from telearm.protocols import WireProtocol, make_protocol
 from telearm.servo import Robot, ServoMap
 
 WAITING = "waiting"
+
+#: Told each command line the station hands to its link: (monotonic time, targets in degrees per servo in the
+#: robot file's order, NaN: not sent; each servo's state).
+SentHook = Callable[[float, np.ndarray, tuple[str, ...]], None]
 
 
 class CommandLink(Protocol):
@@ -83,8 +90,10 @@ class RobotStation:
         timing: StationTiming | None = None,
         log: Callable[[str], None] = print,
         trace: IO[str] | None = None,
+        on_sent: SentHook | None = None,
     ) -> None:
         self.robot = robot
+        self.on_sent = on_sent
         self.link = link
         self.name = name
         self.timing = timing or StationTiming()
@@ -228,14 +237,18 @@ class RobotStation:
         if frame is None and data == self._last_line and now - self._last_write < self.timing.keepalive_s:
             return
         self._last_line, self._last_write = data, now
-        self._write(data, why, frame, targets)
+        if self._write(data, why, frame, targets) and self.on_sent is not None:
+            try:
+                self.on_sent(now, targets, tuple(states))
+            except Exception as e:  # an observer's fault must never stop the servos
+                self._event("on-sent-failed", error=str(e)[:200])
 
-    def _write(self, data: bytes, why: str, frame: ArmFrame | None = None, targets: Any = None) -> None:
+    def _write(self, data: bytes, why: str, frame: ArmFrame | None = None, targets: Any = None) -> bool:
         try:
             self.link.write_frame(data)
         except ConnectionError as e:  # a closed link; a lost one holds and retries by itself
             self._event("write-failed", error=str(e))
-            return
+            return False
         self.lines_written += 1
         if self.trace is not None:
             rec: dict[str, Any] = {
@@ -251,6 +264,7 @@ class RobotStation:
             if targets is not None:
                 rec["targets"] = [None if not np.isfinite(v) else round(float(v), 3) for v in targets]
             self._trace_line(rec)
+        return True
 
     def _event(self, kind: str, **fields: Any) -> None:
         if self.trace is not None:

@@ -53,6 +53,8 @@ class LiveView:
         require_view_extra()
         self.layout = layout
         self._records = CanonicalRecords(layout)
+        n = len(layout.joints)
+        self._no_skeleton = Skeleton(0.0, np.full((n, 3), np.nan), np.zeros(n), layout.joints)
         read_fd, write_fd = os.pipe()
         ready_r, ready_w = os.pipe()
         cmd = [sys.executable, "-m", "telearm.view.process", "--fd", str(read_fd), "--ready-fd", str(ready_w),
@@ -100,6 +102,12 @@ class LiveView:
         the robot reports)."""
         empty = np.zeros(0)
         return self.sender.send(self._records.fill_values(skeleton, t, empty, empty, servo, states))
+
+    def publish_sent(self, t: float, servo: np.ndarray, states: tuple[str, ...]) -> bool:
+        """``publish`` for the robot station: the servo angles it sent and their states, no skeleton (the
+        operator's is not on the robot's side). Its signature is the station's ``on_sent`` hook."""
+        empty = np.zeros(0)
+        return self.sender.send(self._records.fill_values(self._no_skeleton, t, empty, empty, servo, states))
 
     def _stop_process(self) -> None:
         try:
