@@ -148,20 +148,24 @@ def encode_state(state: RobotState) -> bytes:
 # -- decoding -------------------------------------------------------------------------------------------
 
 
-def _parse(data: bytes, kind: str) -> dict[str, Any]:
+def parse_message(
+    data: bytes, kind: str, limit: int = MAX_MESSAGE, version: int = SCHEMA_VERSION
+) -> dict[str, Any]:
+    """The JSON object of a message of ``kind`` and schema ``version``, at most ``limit`` bytes; MessageError
+    otherwise. Shared with the camera channel's signalling, which has its own kinds, size and version."""
     try:
-        msg = loads_object(data, MAX_MESSAGE)
+        msg = loads_object(data, limit)
     except StrictJsonError as e:
         raise MessageError(e.reason, e.detail) from None
     v = msg.get("v")
-    if isinstance(v, bool) or v != SCHEMA_VERSION:
-        raise MessageError("bad_version", f"v = {v!r}, expected {SCHEMA_VERSION}"[:120])
+    if isinstance(v, bool) or v != version:
+        raise MessageError("bad_version", f"v = {v!r}, expected {version}"[:120])
     if msg.get("kind") != kind:
         raise MessageError("bad_kind", f"kind = {msg.get('kind')!r}, expected {kind!r}"[:120])
     return msg
 
 
-def _int(msg: dict[str, Any], key: str, lo: int, hi: int) -> int:
+def checked_int(msg: dict[str, Any], key: str, lo: int, hi: int) -> int:
     v = msg.get(key)
     if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
         raise MessageError("bad_value", f"{key!r} must be an integer {lo}..{hi}, got {v!r}"[:120])
@@ -177,7 +181,7 @@ def _float(v: Any, what: str, bound: float) -> float:
     return f
 
 
-def _id(msg: dict[str, Any], key: str, allow_empty: bool = False) -> str:
+def checked_id(msg: dict[str, Any], key: str, allow_empty: bool = False) -> str:
     v = msg.get(key)
     if not isinstance(v, str) or not (_ID.match(v) or (allow_empty and v == "")):
         raise MessageError("bad_id", f"{key!r} must be 32 lower-case hex digits, got {v!r}"[:120])
@@ -194,7 +198,7 @@ def _list(msg: dict[str, Any], key: str, n: int | None = None) -> list[Any]:
 
 def decode_arm(data: bytes) -> ArmFrame:
     """One arm frame from the wire, or :class:`MessageError`."""
-    msg = _parse(data, ARM_KIND)
+    msg = parse_message(data, ARM_KIND)
     channels = _list(msg, "channels")
     if not channels or not all(isinstance(c, str) and _CHANNEL.match(c) for c in channels):
         raise MessageError("bad_channels", "'channels' must be non-empty names like 'right.alpha'")
@@ -211,15 +215,15 @@ def decode_arm(data: bytes) -> ArmFrame:
     if np.any(conf < 0.0):
         raise MessageError("bad_value", "confidence must be within 0..1")
     return ArmFrame(
-        session=_id(msg, "session"),
-        robot=_id(msg, "robot", allow_empty=True),
-        seq=_int(msg, "seq", 0, MAX_SEQ),
-        sent_ns=_int(msg, "sent_ns", 0, MAX_NS),
+        session=checked_id(msg, "session"),
+        robot=checked_id(msg, "robot", allow_empty=True),
+        seq=checked_int(msg, "seq", 0, MAX_SEQ),
+        sent_ns=checked_int(msg, "sent_ns", 0, MAX_NS),
         t=_float(msg.get("t"), "t", 1e12),
         channels=tuple(channels),
         values=values,
         confidence=conf,
-        mono_ns=_int(msg, "mono_ns", 0, MAX_NS),
+        mono_ns=checked_int(msg, "mono_ns", 0, MAX_NS),
     )
 
 
@@ -237,7 +241,7 @@ def _counts(msg: dict[str, Any], key: str) -> dict[str, int]:
 
 def decode_state(data: bytes) -> RobotState:
     """One robot state from the wire, or :class:`MessageError` (the operator only displays it)."""
-    msg = _parse(data, STATE_KIND)
+    msg = parse_message(data, STATE_KIND)
     ids = _list(msg, "servo_ids")
     n = len(ids)
     targets = _list(msg, "targets", n)
@@ -251,14 +255,14 @@ def decode_state(data: bytes) -> RobotState:
         raise MessageError("bad_value", "'mode' and 'link' must be short strings")
     one_way = msg.get("one_way_ms")
     return RobotState(
-        robot=_id(msg, "robot"),
-        seq=_int(msg, "seq", 0, MAX_SEQ),
-        sent_ns=_int(msg, "sent_ns", 0, MAX_NS),
-        session=_id(msg, "session", allow_empty=True),
+        robot=checked_id(msg, "robot"),
+        seq=checked_int(msg, "seq", 0, MAX_SEQ),
+        sent_ns=checked_int(msg, "sent_ns", 0, MAX_NS),
+        session=checked_id(msg, "session", allow_empty=True),
         mode=mode,
-        echo_seq=_int(msg, "echo_seq", -1, MAX_SEQ),
-        echo_sent_ns=_int(msg, "echo_sent_ns", 0, MAX_NS),
-        held_ns=_int(msg, "held_ns", 0, MAX_NS),
+        echo_seq=checked_int(msg, "echo_seq", -1, MAX_SEQ),
+        echo_sent_ns=checked_int(msg, "echo_sent_ns", 0, MAX_NS),
+        held_ns=checked_int(msg, "held_ns", 0, MAX_NS),
         one_way_ms=float("nan") if one_way is None else _float(one_way, "one_way_ms", 1e9),
         servo_ids=tuple(ids),
         targets=tuple(float("nan") if v is None else _float(v, "targets", 1e6) for v in targets),
@@ -266,5 +270,5 @@ def decode_state(data: bytes) -> RobotState:
         dropped=_counts(msg, "dropped"),
         link=link,
         replies=_counts(msg, "replies"),
-        link_drops=_int(msg, "link_drops", 0, MAX_NS),
+        link_drops=checked_int(msg, "link_drops", 0, MAX_NS),
     )

@@ -17,20 +17,17 @@ Messages are JSON objects read strictly (:mod:`telearm.strict_json`), version 1:
 from __future__ import annotations
 
 import json
-import re
 from dataclasses import dataclass
 from typing import Any
 
 from telearm.errors import ExtraMissingError
-from telearm.net.messages import MessageError
+from telearm.net.messages import MessageError, checked_id, checked_int, parse_message
 from telearm.net.transport import HINT
-from telearm.strict_json import StrictJsonError, loads_object
 
 SCHEMA_VERSION = 1
 MAX_SIGNAL = 64 * 1024  # an SDP with a few candidates is 2-6 KiB
 MAX_SDP = 60_000
 MAX_OFFER = 2**31 - 1
-_ID = re.compile(r"[0-9a-f]{32}\Z")
 
 
 def offer_key(robot_name: str) -> str:
@@ -72,33 +69,6 @@ def encode_answer(a: Answer) -> bytes:
     return json.dumps(msg, separators=(",", ":")).encode()
 
 
-def _parse(data: bytes, kind: str) -> dict[str, Any]:
-    try:
-        msg = loads_object(data, MAX_SIGNAL)
-    except StrictJsonError as e:
-        raise MessageError(e.reason, e.detail) from None
-    v = msg.get("v")
-    if isinstance(v, bool) or v != SCHEMA_VERSION:
-        raise MessageError("bad_version", f"v = {v!r}, expected {SCHEMA_VERSION}"[:120])
-    if msg.get("kind") != kind:
-        raise MessageError("bad_kind", f"kind = {msg.get('kind')!r}, expected {kind!r}"[:120])
-    return msg
-
-
-def _id(msg: dict[str, Any], key: str) -> str:
-    v = msg.get(key)
-    if not isinstance(v, str) or not _ID.match(v):
-        raise MessageError("bad_id", f"{key!r} must be 32 lower-case hex digits, got {v!r}"[:120])
-    return v
-
-
-def _offer_number(msg: dict[str, Any]) -> int:
-    v = msg.get("offer")
-    if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v <= MAX_OFFER:
-        raise MessageError("bad_value", f"'offer' must be an integer 0..{MAX_OFFER}, got {v!r}"[:120])
-    return v
-
-
 def _text(msg: dict[str, Any], key: str, limit: int, required: bool = True) -> str:
     v = msg.get(key, None if required else "")
     if not isinstance(v, str) or len(v) > limit:
@@ -108,21 +78,23 @@ def _text(msg: dict[str, Any], key: str, limit: int, required: bool = True) -> s
 
 def decode_offer(data: bytes) -> Offer:
     """An :class:`Offer`, or :class:`MessageError` naming what is wrong (never anything else)."""
-    msg = _parse(data, "video-offer")
+    msg = parse_message(data, "video-offer", MAX_SIGNAL, SCHEMA_VERSION)
     sdp = _text(msg, "sdp", MAX_SDP)
     if not sdp.startswith("v=0"):
         raise MessageError("bad_sdp", "'sdp' is not a session description (must start with v=0)")
-    return Offer(_id(msg, "session"), _offer_number(msg), sdp)
+    return Offer(checked_id(msg, "session"), checked_int(msg, "offer", 0, MAX_OFFER), sdp)
 
 
 def decode_answer(data: bytes) -> Answer:
     """An :class:`Answer`, or :class:`MessageError` naming what is wrong (never anything else)."""
-    msg = _parse(data, "video-answer")
+    msg = parse_message(data, "video-answer", MAX_SIGNAL, SCHEMA_VERSION)
     sdp = _text(msg, "sdp", MAX_SDP)
     error = _text(msg, "error", 200, required=False)
     if not error and not sdp.startswith("v=0"):
         raise MessageError("bad_sdp", "'sdp' is not a session description (must start with v=0)")
-    return Answer(_id(msg, "session"), _offer_number(msg), _id(msg, "robot"), sdp, error)
+    return Answer(
+        checked_id(msg, "session"), checked_int(msg, "offer", 0, MAX_OFFER), checked_id(msg, "robot"), sdp, error
+    )
 
 
 def signal_publisher(session: Any, key: str) -> Any:
