@@ -10,6 +10,8 @@
  *   <cycle> <monotonic_ns> R <byte, 2 hex digits>   a byte from the pty entered the UART
  *   <cycle> <monotonic_ns> T <byte, 2 hex digits>   the UART sent a byte to the pty
  *   <cycle> <monotonic_ns> H                        heartbeat, every 10 ms of simulated time
+ *   <cycle> <monotonic_ns> X                        the MCU reset (e.g. by its watchdog); the pins
+ *                                                   driven high are logged low at this cycle
  * monotonic_ns is CLOCK_MONOTONIC, the clock Python's time.monotonic_ns() reads.
  *
  * Bytes from the host are fed to the UART at the wire rate (10 bits a byte at --baud, default 115200:
@@ -78,6 +80,20 @@ static void pin_changed(struct avr_irq_t *irq, uint32_t value, void *param) {
   uintptr_t p = (uintptr_t)param;
   fprintf(g_log, "%llu %llu P %c %u %u\n", (unsigned long long)g_avr->cycle, (unsigned long long)mono_ns(),
           (char)(p >> 8), (unsigned)(p & 0xff), value ? 1u : 0u);
+}
+
+/* A reset tri-states every pin at once, so the servo lines stop being driven: log them low here. simavr
+ * clears the port registers without raising the pin IRQs, so otherwise a pulse high at the reset would
+ * only end when the restarted firmware first writes its port. */
+static void (*g_core_reset)(struct avr_t *avr);
+static avr_irq_t *g_pins[3][8];
+
+static void on_reset(struct avr_t *avr) {
+  if (g_core_reset) g_core_reset(avr);
+  fprintf(g_log, "%llu %llu X\n", (unsigned long long)avr->cycle, (unsigned long long)mono_ns());
+  for (unsigned i = 0; i < 3; ++i)
+    for (unsigned bit = 0; bit < 8; ++bit)
+      if (g_pins[i][bit] && g_pins[i][bit]->value) avr_raise_irq(g_pins[i][bit], 0);
 }
 
 static void uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
@@ -182,8 +198,11 @@ int main(int argc, char **argv) {
     for (unsigned bit = 0; bit < 8; ++bit) {
       avr_irq_t *irq = avr_io_getirq(g_avr, AVR_IOCTL_IOPORT_GETIRQ(ports[i]), (int)bit);
       if (irq) avr_irq_register_notify(irq, pin_changed, (void *)(uintptr_t)(((unsigned)ports[i] << 8) | bit));
+      g_pins[i][bit] = irq;
     }
   }
+  g_core_reset = g_avr->reset; /* avr_init's own reset has run: from here on every reset is logged */
+  g_avr->reset = on_reset;
 
   fflush(stdout);
   dup2(saved_stdout, 1);

@@ -85,7 +85,9 @@ def test_hardware_watchdog_resets_a_hung_program(hang_fw: Firmware) -> None:
     fw = hang_fw
     ch = channels()[0]
     wdt_ms = _config_ms("kHardwareWatchdogMs")
-    assert fw.command(f"<{ch.id},60.0,0>") == "OK 1"
+    others = channels()[1:]  # long pulses on the others: most likely one is high at the reset
+    line = f"<{ch.id},60.0,0>" + "".join(f"<{c.id},170.0,0>" for c in others)
+    assert fw.command(line) == f"OK {len(others) + 1}"
     moved = fw.reply_cycle(1)
     fw.port.write(b"\x07")
     hung_at = None
@@ -98,15 +100,25 @@ def test_hardware_watchdog_resets_a_hung_program(hang_fw: Firmware) -> None:
     assert hung_at is not None, "the BEL never reached the firmware"
     # Up to the reset the last frame is still on the pin (the interrupt runs on); after it, nothing.
     log = fw.session.wait_cycle(hung_at + (wdt_ms + 200) * MS)
-    widths = [(c, w / CYCLES_PER_US) for c, w in log.pulses(ch.port, ch.bit, after_cycle=hung_at)]
+    assert len(log.resets) == 1, log.resets
+    reset = log.resets[0]
+    assert (reset - hung_at) / MS <= wdt_ms * 1.2 + 20.0, "no reset within the watchdog's timeout"
+    assert (reset - hung_at) / MS >= wdt_ms * 0.5, "reset much sooner than the watchdog's timeout"
+    pulses = log.pulses(ch.port, ch.bit, after_cycle=hung_at)
     want = 500.0 + 2000.0 * 60.0 / 180.0
-    # the reset sets the pins low: a pulse that was high at that moment ends early, the one before are whole
-    assert widths and all(abs(w - want) <= 2.0 for _, w in widths[:-1]), widths
-    assert widths[-1][1] <= want + 2.0, widths
-    last = widths[-1][0]
-    assert (last - hung_at) / MS <= wdt_ms * 1.2 + 20.0, "pulses went on after the watchdog's timeout"
-    assert (last - hung_at) / MS >= wdt_ms * 0.5, "reset much sooner than the watchdog's timeout"
-    assert not log.pulses(ch.port, ch.bit, after_cycle=last + 3 * FRAME_CYCLES), "detached after the reset"
+    # a reset tri-states the pins: a pulse high at that moment ends there, the ones before are whole
+    whole = [w / CYCLES_PER_US for c, w in pulses if c + w < reset]
+    assert len(whole) >= (reset - hung_at) // FRAME_CYCLES - 1, pulses
+    assert all(abs(w - want) <= 2.0 for w in whole), whole
+    assert all(c + w <= reset for c, w in pulses), "a pulse went on past the reset"
+    assert not log.pulses(ch.port, ch.bit, after_cycle=reset), "detached after the reset"
+    for c in channels():
+        before = log.edges(c.port, c.bit, after_cycle=hung_at)
+        before = [e for e in before if e.cycle < reset]
+        if before and before[-1].level == 1:  # high when the reset came: low at that very cycle
+            assert [(e.cycle, e.level) for e in log.edges(c.port, c.bit, after_cycle=reset - 1)] == [(reset, 0)], c
+        else:
+            assert log.edges(c.port, c.bit, after_cycle=reset - 1) == [], c
     # It answers again, as at power-up: detached, and the next move attaches.
     assert all(state == "D" for _, _, state in fw.pos().values())
     assert fw.command(f"<{ch.id},90.0,0>") == "OK 1"

@@ -87,6 +87,7 @@ class SimLog:
 
     pins: list[PinEvent] = field(default_factory=list)
     uart: list[UartEvent] = field(default_factory=list)
+    resets: list[int] = field(default_factory=list)  # cycles at which the MCU reset
     last_cycle: int = 0
 
     def pulses(self, port: str, bit: int, after_cycle: int = 0) -> list[tuple[int, int]]:
@@ -120,6 +121,8 @@ def parse_log(text: str) -> SimLog:
                 log.pins.append(PinEvent(cycle, ns, f[3], int(f[4]), int(f[5])))
             elif f[2] in ("R", "T") and len(f) == 4:
                 log.uart.append(UartEvent(cycle, ns, f[2], int(f[3], 16)))
+            elif f[2] == "X" and len(f) == 3:
+                log.resets.append(cycle)
             elif f[2] != "H":
                 continue
         except ValueError:
