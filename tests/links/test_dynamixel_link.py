@@ -78,6 +78,27 @@ def test_a_silent_servo_and_an_overload_are_reported_and_the_loop_goes_on(tmp_pa
         assert link.counts["ERR TIMEOUT"] == 1 and link.counts["ERR OVERLOAD"] == 1 and link.counts["OK"] == 6
 
 
+@pytest.mark.parametrize("lost, retries, answered", [(2, 2, True), (3, 2, False), (1, 0, False)])
+def test_a_lost_status_packet_is_asked_again(tmp_path: Path, lost: int, retries: int, answered: bool) -> None:
+    robot = load_robot(_robot_file(tmp_path, "dynamixel2", "XM430-W350"))
+    pipe = Pipeline(make_vectorizer("paper"), make_filter("none"), robot)
+    with emulated_dynamixel_bus("XM430-W350", tuple(range(1, 9))) as (port, bus):
+        link = DynamixelLink(port, 1_000_000, pipe.protocol, ids=range(1, 9), read_retries=retries)  # type: ignore[arg-type]
+        with link:
+            bus.set_fault(4, lose=lost)
+            state = link.request(b"", "POS")
+        ids = [c.servo_id for c in state.channels]
+        assert ids == ([1, 2, 3, 4, 5, 6, 7, 8] if answered else [1, 2, 3, 5, 6, 7, 8])
+        assert link.retries == min(lost, retries)
+        assert link.counts["OK"] == (8 if answered else 7) and link.counts["ERR TIMEOUT"] == (0 if answered else 1)
+        assert (4 in link.faults) is not answered
+
+
+def test_a_negative_retry_count_is_refused() -> None:
+    with pytest.raises(ValueError, match="read_retries"):
+        DynamixelLink("/nonexistent", 1_000_000, None, read_retries=-1)  # type: ignore[arg-type]
+
+
 def test_the_bus_flags_a_corrupted_packet(tmp_path: Path) -> None:
     robot = load_robot(_robot_file(tmp_path, "dynamixel2", "XM430-W350"))
     pipe = Pipeline(make_vectorizer("paper"), make_filter("none"), robot)

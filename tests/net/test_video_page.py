@@ -167,6 +167,8 @@ def test_hostile_offers_are_refused_and_the_camera_keeps_serving(chain: Chain) -
     answers: list[bytes] = []
     sub = chain.operator.declare_subscriber(answer_key("robot"), lambda s: answers.append(s.payload.to_bytes()))
     try:
+        # Zenoh drops a put that has no known route yet: wait until each side knows the other's subscriber
+        assert wait_until(lambda: operator.matching_status.matching and server._pub.matching_status.matching, 20)
         operator.put(b"not json")
         operator.put(b'{"v": 1, "kind": "video-offer", "session": "' + b"c" * 32 + b'", "offer": 1, "sdp": 5}')
         operator.put(encode_offer(Offer("d" * 32, 1, "v=0\r\nthis is no session description\r\n")))

@@ -66,6 +66,7 @@ class EmulatedServo:
     memory: dict[int, int] = field(default_factory=dict)  # register address -> value
     silent: bool = False
     overload: bool = False
+    lose: int = 0  # status packets still to lose, one per request (a busy adapter), then answer again
 
 
 class EmulatedDynamixelBus:
@@ -120,9 +121,13 @@ class EmulatedDynamixelBus:
         with self._lock:
             return self.servos[servo_id].memory.get(register.address, 0)
 
-    def set_fault(self, servo_id: int, *, silent: bool | None = None, overload: bool | None = None) -> None:
+    def set_fault(
+        self, servo_id: int, *, silent: bool | None = None, overload: bool | None = None, lose: int | None = None
+    ) -> None:
         with self._lock:
             s = self.servos[servo_id]
+            if lose is not None:
+                s.lose = lose
             if silent is not None:
                 s.silent = silent
             if overload is not None:
@@ -299,6 +304,9 @@ class EmulatedDynamixelBus:
 
     def _status(self, servo: EmulatedServo, data: bytes) -> bytes:
         if servo.silent:
+            return b""
+        if servo.lose > 0:
+            servo.lose -= 1
             return b""
         if self.version == 2:
             error = P2_ALERT if servo.overload else 0

@@ -5,8 +5,10 @@ the background like :class:`~telearm.links.serial_link.SerialLink`: it asks. ``r
 commands call to settle) reads every servo's present position and error state; ``poll_s`` > 0 also reads
 it on a background thread while the loop runs, sharing the port under a lock. A servo that does not answer
 or reports an error is counted (``counts``: ``OK``, ``ERR TIMEOUT``, ``ERR OVERLOAD`` ...) and listed in
-``faults``, and the loop goes on. Closing the link makes the servos limp (Torque Enable off), as a
-Dynamixel robot is left at the end of a session.
+``faults``, and the loop goes on. A read with no valid status packet is asked again up to ``read_retries``
+times first (``retries`` counts them): one status packet lost on a busy adapter is not a silent servo.
+Closing the link makes the servos limp (Torque Enable off), as a Dynamixel robot is left at the end of a
+session.
 """
 
 from __future__ import annotations
@@ -27,8 +29,20 @@ COMM_SUCCESS = 0
 class DynamixelLink:
     """A Dynamixel bus on ``port`` (a USB2Dynamixel/U2D2 adapter, or a pty in tests)."""
 
-    def __init__(self, port: str, baud: int, protocol: Dynamixel, ids: Sequence[int] = (), poll_s: float = 0.0):
+    def __init__(
+        self,
+        port: str,
+        baud: int,
+        protocol: Dynamixel,
+        ids: Sequence[int] = (),
+        poll_s: float = 0.0,
+        read_retries: int = 2,
+    ):
+        if read_retries < 0:
+            raise ValueError(f"read_retries must be >= 0, not {read_retries}")
         self._sdk = sdk()
+        self.read_retries = read_retries
+        self.retries = 0
         self.name = port
         self.protocol = protocol
         self.ids = tuple(int(i) for i in ids)
@@ -62,10 +76,13 @@ class DynamixelLink:
         self.bytes_written += len(data)
 
     def _read(self, servo_id: int, address: int, size: int) -> tuple[int | None, int]:
-        data, result, error = self.protocol.packet_handler.readTxRx(self._port, servo_id, address, size)
-        if result != COMM_SUCCESS:
-            return None, error
-        return int.from_bytes(bytes(data[:size]), "little"), error
+        for attempt in range(self.read_retries + 1):
+            if attempt:
+                self.retries += 1
+            data, result, error = self.protocol.packet_handler.readTxRx(self._port, servo_id, address, size)
+            if result == COMM_SUCCESS:
+                return int.from_bytes(bytes(data[:size]), "little"), error
+        return None, error
 
     def _fault(self, servo_id: int, error: int, hardware: int) -> str | None:
         if self.protocol.version == 1:
