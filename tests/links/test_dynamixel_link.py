@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,17 @@ from telearm.pipeline import Pipeline, run_live
 from telearm.servo import load_robot
 from telearm.sources.replay import replay
 from telearm.vectorize import make_vectorizer
+
+
+def wait_for(pred: Callable[[], bool], timeout: float = 10.0) -> bool:
+    """The emulated bus runs on its own thread: on a loaded machine it may be some way behind the writes."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.01)
+    return pred()
+
 
 CHANNELS = [f"{s}.{a}" for s in ("right", "left") for a in ("alpha", "beta", "gamma", "delta")]
 
@@ -50,7 +62,7 @@ def test_the_demo_recording_drives_the_bus_with_valid_packets(tmp_path: Path, pr
         time.sleep(0.2)
         state = link.request(b"", "POS")
         link.close()
-        time.sleep(0.1)
+        assert wait_for(lambda: not any(bus.torque(i) for i in range(1, 9)))  # the last packet: limp
         assert bus.malformed == []
         units = np.array([g for _, _, g in bus.goals])
         dial = pipe.protocol.angle  # type: ignore[attr-defined]
@@ -110,11 +122,11 @@ def test_the_bus_flags_a_corrupted_packet(tmp_path: Path) -> None:
             for i in starts:
                 bad[i + 12] ^= 0x01  # one bit of each packet's first servo data: its CRC no longer matches
             link.write(bytes(bad))
-            time.sleep(0.1)
+            assert wait_for(lambda: len(bus.malformed) >= len(starts))
             assert bus.malformed == ["CRC mismatch"] * len(starts) == ["CRC mismatch"] * 3
             assert bus.goals == [] and not bus.torque(1)
             link.write(good)
-            time.sleep(0.1)
+            assert wait_for(lambda: len(bus.goals) >= 8)
         assert len(bus.goals) == 8
 
 
@@ -145,7 +157,7 @@ def test_the_demo_recording_drives_poppy_inside_its_urdf_limits() -> None:
     with emulated_dynamixel_bus("MX-28", ids) as (port, bus):
         with DynamixelLink(port, 1_000_000, pipe.protocol, ids=ids) as link:  # type: ignore[arg-type]
             summary = run_live(pipe, replay(seq, 0), link)
-        time.sleep(0.1)
+        assert wait_for(lambda: not any(bus.torque(i) for i in ids))  # closing made them limp: all read
     assert summary.frames == len(seq) and bus.malformed == []
     assert len(bus.goals) >= len(seq)
     rest = np.array([s.rest for s in robot.servos])
