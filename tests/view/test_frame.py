@@ -110,3 +110,29 @@ def test_the_loop_puts_any_joint_set_on_the_canonical_joints_in_one_reused_recor
     assert f.raw.tolist() == [1.0, 2.0] and f.filtered.tolist() == [3.0, 4.0] and f.states == (TRACKING, IDLE)
     with pytest.raises(ValueError, match="need the canonical joint set"):
         CanonicalRecords(_layout(BLAZEPOSE.name))
+
+
+def test_a_joint_the_next_set_lacks_does_not_keep_the_last_sets_value():
+    """The record is reused: after a canonical frame, a Kinect v1 frame must not show the canonical frame's
+    hand tips (Kinect v1 has none), and back again every joint is the canonical frame's own."""
+    from telearm.angles import Angles
+    from telearm.pipeline import FrameResult
+    from telearm.skeleton import CANONICAL_JOINTS, KINECT_V1, Skeleton
+    from telearm.view.frame import CanonicalRecords
+
+    layout = ViewLayout(CANONICAL.name, ("a",), (1,), "")
+    records = CanonicalRecords(layout)
+    result = FrameResult(0.0, Angles(0.0, np.array([1.0]), np.ones(1), ("a",)), np.array([1.0]),
+                         np.array([90.0]), (), b"", (TRACKING,), 0)  # fmt: skip
+    full = Skeleton(0.0, np.ones((len(CANONICAL), 3)), np.ones(len(CANONICAL)), CANONICAL)
+    v1 = Skeleton(0.0, np.full((len(KINECT_V1), 3), 2.0), np.full(len(KINECT_V1), 0.5), KINECT_V1)
+    lacks = [k for k, n in enumerate(CANONICAL_JOINTS) if not KINECT_V1.has(n)]
+    assert lacks
+    for sk in (full, v1, v1, full, v1):
+        f = decode(layout, records.fill(sk, result))
+        if sk is full:
+            assert (f.positions == 1.0).all() and (f.confidence == 1.0).all()
+        else:
+            assert np.isnan(f.positions[lacks]).all() and (f.confidence[lacks] == 0.0).all()
+            has = [k for k in range(len(CANONICAL_JOINTS)) if k not in lacks]
+            assert (f.positions[has] == 2.0).all() and (f.confidence[has] == 0.5).all()

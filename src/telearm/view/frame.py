@@ -157,16 +157,22 @@ class CanonicalRecords:
             raise ValueError(f"canonical records need the canonical joint set, got {layout.joint_set!r}")
         self.layout = layout
         self._record = np.zeros(layout.size)
-        self._columns: dict[str, NDArray[np.intp] | None] = {}
         self._j, self._k, self._s = len(layout.joints), len(layout.channels), len(layout.servo_ids)
+        j = self._j
+        self._positions = self._record[1 : 1 + 3 * j].reshape(j, 3)  # views into the record
+        self._confidence = self._record[1 + 3 * j : 1 + 4 * j]
+        self._columns: dict[str, tuple[NDArray[np.intp], NDArray[np.intp]] | None] = {}
+        self._filled_for: str | None = None
 
-    def _columns_of(self, joint_set: JointSet) -> NDArray[np.intp] | None:
-        """Column of each canonical joint in ``joint_set`` (None: it is the canonical order itself); a joint
-        the set lacks reads the extra NaN row appended at the end."""
+    def _columns_of(self, joint_set: JointSet) -> tuple[NDArray[np.intp], NDArray[np.intp]] | None:
+        """For ``joint_set``: the canonical columns it has and, in the same order, their index in the set
+        (None: it is the canonical order itself)."""
         if joint_set.name not in self._columns:
-            cols = np.array([joint_set.index(n) if joint_set.has(n) else len(joint_set) for n in CANONICAL_JOINTS])
-            identity = len(joint_set) == len(CANONICAL_JOINTS) and bool(np.all(cols == np.arange(len(cols))))
-            self._columns[joint_set.name] = None if identity else cols
+            have = [(c, joint_set.index(n)) for c, n in enumerate(CANONICAL_JOINTS) if joint_set.has(n)]
+            dst = np.array([c for c, _ in have], dtype=np.intp)
+            src = np.array([i for _, i in have], dtype=np.intp)
+            identity = len(joint_set) == len(CANONICAL_JOINTS) == len(have) and bool(np.all(src == dst))
+            self._columns[joint_set.name] = None if identity else (dst, src)
         return self._columns[joint_set.name]
 
     def fill(self, skeleton: Skeleton, result: FrameResult) -> memoryview:
@@ -186,17 +192,22 @@ class CanonicalRecords:
     ) -> memoryview:
         """The record of one frame from its parts (the operator station has no pipeline of its own)."""
         rec = self._record
-        pos, conf = skeleton.positions, skeleton.confidence
         cols = self._columns_of(skeleton.joint_set)
-        if cols is not None:
-            pos = np.vstack([pos, np.full((1, 3), np.nan)])[cols]
-            conf = np.append(conf, 0.0)[cols]
+        if cols is None:
+            self._positions[:] = skeleton.positions
+            self._confidence[:] = skeleton.confidence
+            self._filled_for = None
+        else:
+            if self._filled_for != skeleton.joint_set.name:  # the joints this set lacks: NaN, confidence 0
+                self._positions[:] = np.nan
+                self._confidence[:] = 0.0
+                self._filled_for = skeleton.joint_set.name
+            dst, src = cols
+            self._positions[dst] = skeleton.positions[src]
+            self._confidence[dst] = skeleton.confidence[src]
         j, k, n = self._j, self._k, self._s
         rec[0] = t
-        rec[1 : 1 + 3 * j] = pos.ravel()
-        i = 1 + 3 * j
-        rec[i : i + j] = conf
-        i += j
+        i = 1 + 4 * j
         rec[i : i + k] = raw
         rec[i + k : i + 2 * k] = filtered
         i += 2 * k

@@ -73,7 +73,8 @@ class FrameReceiver:
         self.eof = False
 
     def drain(self) -> list[ViewFrame]:
-        """Every whole record readable now (call when the fd is readable); sets ``eof`` when the loop closed."""
+        """Every whole record readable now (the fd non-blocking, or readable); sets ``eof`` when the loop
+        closed."""
         try:
             chunk = os.read(self.fd, 1 << 16)
         except BlockingIOError:
