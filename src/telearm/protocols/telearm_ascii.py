@@ -12,6 +12,9 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from functools import reduce
 
+import numpy as np
+from numpy.typing import NDArray
+
 from telearm.protocols.base import ChannelState, Reply
 from telearm.servo_command import ServoCommand
 
@@ -76,6 +79,59 @@ def encode_batch(commands: Sequence[ServoCommand], with_checksum: bool = False) 
     if with_checksum:
         return b"".join(encode_move(c.servo_id, c.angle, c.speed, True) for c in commands) + b"\n"
     return ("".join([f"<{_move_body(c.servo_id, c.angle, c.speed)}>" for c in commands]) + "\n").encode("ascii")
+
+
+def _xor(text: str) -> int:
+    return checksum(text.encode("ascii"))
+
+
+#: Every move's angle text with its comma ("90.0,") and every speed's text, by whole tenths and whole deg/s:
+#: the batch encoder indexes these instead of formatting a number per move (``_move_body``'s canonical form).
+_ANGLE_TEXT = np.array([f"{t // 10}.{t % 10}," for t in range(MAX_ANGLE_TENTHS + 1)], dtype=object)
+_SPEED_TEXT = [f"{s}" for s in range(MAX_SPEED + 1)]
+_ANGLE_XOR = np.array([_xor(a) for a in _ANGLE_TEXT], dtype=np.int64)
+_SPEED_XOR = np.array([_xor(s) for s in _SPEED_TEXT], dtype=np.int64)
+_SPEED_END = np.array([f"{s}>" for s in _SPEED_TEXT], dtype=object)
+_SPEED_STAR = np.array([f"{s}*" for s in _SPEED_TEXT], dtype=object)
+_HEX_END = np.array([f"{x:02X}>" for x in range(256)], dtype=object)
+
+
+def encode_table(
+    servo_ids: Sequence[int], angles: NDArray[np.float64], speeds: NDArray[np.float64], with_checksum: bool = False
+) -> list[str] | None:
+    """:func:`encode_batch` of every frame of a chunk at once, as text: ``angles`` and ``speeds`` (T, S) per
+    servo of ``servo_ids``; a servo whose angle is not finite is left out of its frame's line (the pipeline's
+    ``only_finite``), a frame with no move is ``""``. The numbers become text by table look-up of the same
+    whole tenths and speeds ``_move_body`` computes, so each line is ``encode_batch``'s to the byte (tests hold
+    them equal). None when some frame holds a move ``encode_batch`` would refuse (or too many): the caller
+    then encodes frame by frame, which raises the error."""
+    a = np.asarray(angles, dtype=np.float64)
+    v = np.asarray(speeds, dtype=np.float64)
+    send = np.isfinite(a)
+    if len(servo_ids) > MAX_FRAMES or not all(0 <= int(i) <= 99 for i in servo_ids):
+        return None if send.any() else [""] * len(a)
+    with np.errstate(invalid="ignore"):
+        mag = np.floor(np.abs(a) * 10.0 + 0.5 + 1e-9)  # tenths(), in its order of operations
+        t = np.where(a >= 0, mag, -mag)
+        spd = np.rint(v)  # round(): half to even, as Python's
+        ok = (t >= 0) & (t <= MAX_ANGLE_TENTHS) & (spd >= 0) & (spd <= MAX_SPEED)
+    if not ok[send].all():
+        return None
+    ti = np.where(send, t, 0).astype(np.intp)
+    si = np.where(send, spd, 0).astype(np.intp)
+    empty = np.full(len(a), "", dtype=object)
+    line = empty
+    for k, sid in enumerate(int(i) for i in servo_ids):
+        head = f"<{sid},"
+        piece = head + _ANGLE_TEXT[ti[:, k]]
+        if with_checksum:
+            cs = _xor(f"{sid},") ^ _ANGLE_XOR[ti[:, k]] ^ _SPEED_XOR[si[:, k]]
+            piece = piece + _SPEED_STAR[si[:, k]] + _HEX_END[cs]
+        else:
+            piece = piece + _SPEED_END[si[:, k]]
+        line = line + np.where(send[:, k], piece, empty)
+    nl = np.where(send.any(axis=1), "\n", empty)
+    return (line + nl).tolist()  # type: ignore[no-any-return]
 
 
 def encode_status(with_checksum: bool = False) -> bytes:
@@ -341,6 +397,13 @@ class TelearmAscii:
 
     def encode(self, commands: Sequence[ServoCommand], checksum: bool = False) -> bytes:
         return encode_batch(commands, checksum)
+
+    def encode_table(
+        self, servo_ids: Sequence[int], angles: NDArray[np.float64], speeds: NDArray[np.float64],
+        checksum: bool = False,
+    ) -> list[str] | None:  # fmt: skip
+        """Every frame of a chunk at once (:func:`encode_table`): a stateless protocol can."""
+        return encode_table(servo_ids, angles, speeds, checksum)
 
     def status_query(self, checksum: bool = False) -> bytes | None:
         return encode_status(checksum)
