@@ -5,12 +5,14 @@ array forms are what batch and the robot station call. Each pair must agree exac
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 
 from telearm.angles import PAPER_CHANNELS
-from telearm.pipeline import HOLDING, IDLE, RESTING, TRACKING, Safety
-from telearm.protocols.telearm_ascii import encode_batch, encode_move
+from telearm.pipeline import HOLDING, IDLE, RESTING, STATES, TRACKING, Safety
+from telearm.protocols.telearm_ascii import encode_batch, encode_move, encode_table
 from telearm.servo import ServoMap, parse_robot
 from telearm.servo_command import ServoCommand
 
@@ -105,6 +107,74 @@ def test_safety_step_frame_follows_the_rules(seed: int) -> None:
     assert seen_states == {TRACKING, HOLDING, RESTING, IDLE}
     for s in (arrays, floats):
         assert (s.counters.frames, s.counters.held, s.counters.rested) == (n, ref["held"], ref["rested"])
+
+
+def _lost_runs(rng: np.random.Generator, deg: np.ndarray) -> np.ndarray:
+    """Which servos are confident per frame: random drop-outs, runs long enough to rest, late starters."""
+    n = len(deg)
+    valid = np.isfinite(deg) & (rng.random(deg.shape) < 0.85) & (np.arange(n)[:, None] > rng.integers(0, 40, 8))
+    valid[100:160, :4] = False
+    valid[230:330, 5] = False
+    return valid
+
+
+@pytest.mark.parametrize("seed", [3, 4, 5])
+def test_safety_step_chunk_is_step_frame(seed: int) -> None:
+    """The rules on a whole chunk at once (batch) give step_frame's targets, speeds, states and counters,
+    with chunk borders anywhere (inside a hold, inside a rest), on an irregular clock with a NaN time."""
+    m = ServoMap(ROBOT, PAPER_CHANNELS)
+    rng = np.random.default_rng(seed)
+    n = 400
+    t = np.cumsum(rng.uniform(0.005, 0.12, n))
+    t[rng.integers(0, n)] = np.nan  # a frame without a time: nothing rests on it, nothing crashes
+    deg = m.apply(_angles(rng, n))[0]
+    valid = _lost_runs(rng, deg)
+    frames, chunks = (Safety(m, ROBOT.rest_after_s, ROBOT.rest_speed) for _ in range(2))
+    want = [frames.step_frame(float(t[i]), deg[i].tolist(), valid[i].tolist()) for i in range(n)]
+    borders = sorted({0, 120, 131, n, *rng.choice(np.arange(1, n), 12, replace=False).tolist()})  # 100-160: lost
+    got_t, got_v, got_s = [], [], []
+    for a, b in itertools.pairwise(borders):
+        targets, speeds, codes = chunks.step_chunk(t[a:b], deg[a:b], valid[a:b])
+        got_t += targets.tolist()
+        got_v += speeds.tolist()
+        got_s += [[STATES[c] for c in row] for row in codes.tolist()]
+        np.testing.assert_array_equal(chunks.last_target, want[b - 1][0])  # what the next chunk holds
+    np.testing.assert_array_equal(np.array(got_t), np.array([w[0] for w in want]))
+    np.testing.assert_array_equal(np.array(got_v), np.array([w[1] for w in want]))
+    assert got_s == [w[2] for w in want]
+    assert {s for row in got_s for s in row} == {TRACKING, HOLDING, RESTING, IDLE}
+    assert chunks.counters == frames.counters
+    np.testing.assert_array_equal(chunks.last_valid_t, frames.last_valid_t)
+
+
+def test_encode_table_is_encode_batch_to_the_byte() -> None:
+    """The batch encoder (table look-ups over a chunk) writes encode_batch's line for every frame: halves,
+    the range's ends, speeds that round half to even, servos left out (NaN), frames with nothing to send."""
+    rng = np.random.default_rng(6)
+    n, ids = 2000, [3, 0, 99, 12, 7]
+    ties = rng.choice([45.55, 0.04, 179.96, 0.0, 180.0, 0.05, 179.95, 12.25], (n, len(ids)))
+    angles = np.where(rng.random((n, len(ids))) < 0.3, ties, rng.uniform(0, 180, (n, len(ids))))
+    angles[rng.random(angles.shape) < 0.15] = np.nan
+    angles[5] = np.nan
+    speeds = np.where(rng.random(angles.shape) < 0.3, rng.integers(0, 1000, angles.shape) + 0.5,
+                      rng.uniform(0, 1000, angles.shape))  # fmt: skip
+    for checksum in (False, True):
+        lines = encode_table(ids, angles, speeds, checksum)
+        assert lines is not None
+        for line, a_row, v_row in zip(lines, angles.tolist(), speeds.tolist(), strict=True):
+            moves = zip(ids, a_row, v_row, strict=True)
+            cmds = [ServoCommand(i, a, 0.0, v) for i, a, v in moves if np.isfinite(a)]
+            assert line.encode("ascii") == (encode_batch(cmds, checksum) if cmds else b"")
+
+
+@pytest.mark.parametrize(("angle", "speed"), [(180.06, 10.0), (-0.06, 10.0), (90.0, 1000.6), (90.0, -0.6)])
+def test_encode_table_hands_a_move_it_cannot_send_back(angle: float, speed: float) -> None:
+    """A move encode_batch would refuse: no table (None), so the caller encodes frame by frame and raises."""
+    angles, speeds = np.full((3, 2), 90.0), np.full((3, 2), 30.0)
+    angles[1, 1], speeds[1, 1] = angle, speed
+    assert encode_table([1, 2], angles, speeds) is None
+    angles[1, 1] = np.nan  # not sent: nothing to refuse
+    assert encode_table([1, 2], angles, speeds) is not None
 
 
 def test_a_line_is_its_moves_in_order() -> None:

@@ -42,6 +42,10 @@ BoolArray = NDArray[np.bool_]
 
 #: Servo states, per frame: following the operator, holding its last command, easing to rest, never sent.
 TRACKING, HOLDING, RESTING, IDLE = "tracking", "holding", "resting", "idle"
+#: The states in the order of their codes (``Safety.step_chunk``).
+STATES: tuple[str, ...] = (TRACKING, HOLDING, RESTING, IDLE)
+_TRACKING_CODE, _HOLDING_CODE, _RESTING_CODE, _IDLE_CODE = range(len(STATES))
+_STATE_NAMES = np.array(STATES, dtype=object)
 
 
 @dataclass
@@ -131,6 +135,43 @@ class Safety:
         c.rested += rested
         return targets, speeds, states
 
+    def step_chunk(
+        self, t: FloatArray, servo_deg: FloatArray, valid: BoolArray
+    ) -> tuple[FloatArray, FloatArray, NDArray[np.int8]]:
+        """``step_frame`` on every frame of a chunk at once: targets and speeds (T, S) and each servo's state as
+        an index into :data:`STATES`. The rules pick values, they compute none (but ``t - seen``), so the
+        recursion is a forward fill: a servo's last confident time is that of its last valid frame, and a held
+        target is the target of the last frame that did not hold (tracking or resting), or the last chunk's.
+        tests/test_frame_paths.py holds it equal to ``step_frame`` frame by frame."""
+        t = np.asarray(t, dtype=np.float64)
+        deg = np.asarray(servo_deg, dtype=np.float64)
+        ok = np.asarray(valid, dtype=bool)
+        n, s = deg.shape
+        rows = np.arange(n)[:, None]
+        cols = np.arange(s)[None, :]
+        last_valid = np.maximum.accumulate(np.where(ok, rows, -1), axis=0)
+        seen = np.where(last_valid >= 0, t[np.maximum(last_valid, 0)], np.array(self._last_valid_t))
+        with np.errstate(invalid="ignore"):
+            resting = ~ok & np.isfinite(seen) & (t[:, None] - seen >= self.rest_after_s)
+        rest = np.array(self._rest)
+        chosen = np.where(ok, deg, rest)  # what a frame that does not hold sends
+        last_set = np.maximum.accumulate(np.where(ok | resting, rows, -1), axis=0)
+        targets = np.where(last_set >= 0, chosen[np.maximum(last_set, 0), cols], np.array(self._last_target))
+        speeds = np.where(resting, self.rest_speed, np.array(self._speeds))
+        holding = ~ok & ~resting & np.isfinite(targets)
+        states = np.full((n, s), _IDLE_CODE, dtype=np.int8)
+        states[holding] = _HOLDING_CODE
+        states[resting] = _RESTING_CODE
+        states[ok] = _TRACKING_CODE
+        if n:
+            self._last_target = targets[-1].tolist()
+            self._last_valid_t = seen[-1].tolist()
+        c = self.counters
+        c.frames += n
+        c.held += int(holding.sum())
+        c.rested += int(resting.sum())
+        return targets, speeds, states
+
     def rest_commands(self) -> list[ServoCommand]:
         """Every servo to its rest position at the rest speed: what Ctrl-C and shutdown send."""
         return self.map.commands(self.map.rest, np.full(len(self.map.ids), self.rest_speed))
@@ -191,6 +232,7 @@ class Pipeline:
         self.protocol = make_protocol(robot.protocol, robot.model) if protocol is None else protocol
         self._encode = self.protocol.encode
         self._map_columns: list[int] = self.map.columns.tolist()
+        self._id_list: list[int] = self.map.ids.tolist()
         self._nan_angles = np.full(len(vectorizer.channels), np.nan)
         self._zero_conf = np.zeros(len(vectorizer.channels))
 
@@ -295,23 +337,27 @@ class Pipeline:
         servo_deg, clamped = self.map.apply(filtered.values)
         valid = (raw.confidence[:, self.map.columns] > 0) & np.isfinite(servo_deg)
         self.safety.counters.clamped += int(np.sum(clamped & valid))
-        t_n, s_n = servo_deg.shape
-        sent = np.full((t_n, s_n), np.nan)
-        speeds = np.zeros((t_n, s_n))
-        states: list[tuple[str, ...]] = []
+        sent, speeds, codes = self.safety.step_chunk(seq.timestamps, servo_deg, valid)
+        states = list(map(tuple, _STATE_NAMES[codes].tolist()))
+        return BatchResult(
+            raw, filtered, sent, speeds, states, self._encode_chunk(sent, speeds), self.safety.counters,
+            tuple(int(i) for i in self.map.ids), rejected, unreachable, events,
+        )  # fmt: skip
+
+    def _encode_chunk(self, sent: FloatArray, speeds: FloatArray) -> list[bytes]:
+        """Each frame's bytes: the protocol's own table encoder where it has one (a stateless protocol: every
+        frame at once), else commands and ``encode`` frame by frame (a stateful one, or a frame it refuses)."""
+        table = getattr(self.protocol, "encode_table", None)
+        if table is not None:
+            lines = table(self._id_list, sent, speeds, self.robot.checksum)
+            if lines is not None:
+                return [line.encode("ascii") for line in lines]
         data: list[bytes] = []
-        step, commands, encode = self.safety.step_frame, self.map.commands_frame, self._encode
-        frames = zip(seq.timestamps.tolist(), servo_deg.tolist(), valid.tolist(), strict=True)
-        for i, (t, deg, ok) in enumerate(frames):
-            targets, spd, st = step(t, deg, ok)
-            sent[i], speeds[i] = targets, spd
-            states.append(tuple(st))
+        commands, encode = self.map.commands_frame, self._encode
+        for targets, spd in zip(sent.tolist(), speeds.tolist(), strict=True):
             cmds = commands(targets, spd, only_finite=True)
             data.append(encode(cmds, self.robot.checksum) if cmds else b"")
-        return BatchResult(
-            raw, filtered, sent, speeds, states, data, self.safety.counters, tuple(int(i) for i in self.map.ids),
-            rejected, unreachable, events,
-        )  # fmt: skip
+        return data
 
 
 # -- the real-time loop ----------------------------------------------------------------------------------
