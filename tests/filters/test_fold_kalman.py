@@ -4,6 +4,8 @@ behaviours one by one: ramp tracking, smoothing, confidence, missing data, the g
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 import pytest
 from reference_fold_kalman import reference_run
@@ -538,3 +540,43 @@ def test_adapting_turns_the_frozen_gain_off_and_checks_its_parameters() -> None:
                 {"adapt_bounds": (0.1, 0.5)}, {"adapt_bounds": (0.1, float("inf"))}):  # fmt: skip
         with pytest.raises(ValueError, match="adapt"):
             FoldKalman(**bad)
+
+
+@pytest.mark.parametrize(
+    "params",
+    [p for p, _ in REFERENCE_CASES]
+    + [{"fold_angles": False}, {"gate": None}, {"q": 300.0, "r": 30.0, "gate": 2.0}],
+    ids=lambda p: ",".join(f"{k}={v}" for k, v in p.items()) or "defaults",
+)
+@pytest.mark.parametrize("jitter", [False, True], ids=["steady-clock", "jittered-clock"])
+def test_run_is_step_frame_by_frame_to_the_bit(
+    params: dict[str, object], jitter: bool, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``run`` (the batch: the CP model's common frames on floats) gives ``step``'s values bit for bit on the
+    stream that takes every path, taken in chunks with borders anywhere (in a gated run, in a loss), and the
+    float path takes most CP frames (else this would test nothing)."""
+    from telearm.angles import AngleSequence
+
+    t, z, c = _every_path_stream()
+    if jitter:  # timestamps rounded to the microsecond, as recordings write them: a new interval every frame
+        t = np.round(t + np.random.default_rng(8).uniform(-2e-3, 2e-3, len(t)), 6)
+        t[650] = t[649]
+    f = FoldKalman(**params)  # type: ignore[arg-type]
+    want = np.array([f.step(float(t[i]), z[i], c[i]) for i in range(len(t))])
+    taken = [0]
+    fast = FoldKalman._run_floats
+
+    def counted(self: FoldKalman, start: int, *args: object) -> int:
+        end = fast(self, start, *args)  # type: ignore[arg-type]
+        taken[0] += end - start
+        return end
+
+    monkeypatch.setattr(FoldKalman, "_run_floats", counted)
+    g = FoldKalman(**params)  # type: ignore[arg-type]
+    cuts = np.random.default_rng(7).integers(1, len(t), 9).tolist()
+    borders = sorted({0, 101, 175, 456, 651, 700, len(t), *cuts})
+    seqs = [AngleSequence(t[a:b], z[a:b], c[a:b], tuple("abcdefgh")) for a, b in itertools.pairwise(borders)]
+    got = np.concatenate([g.run(s, fresh=k == 0).values for k, s in enumerate(seqs)])
+    np.testing.assert_array_equal(got.view(np.uint64), want.view(np.uint64))
+    cp_fixed = params.get("model", "cp") == "cp" and not params.get("adapt_frames")
+    assert taken[0] > len(t) // 2 if cp_fixed else taken[0] == 0

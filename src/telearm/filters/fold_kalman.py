@@ -66,6 +66,7 @@ import math
 
 import numpy as np
 
+from telearm.angles import AngleSequence
 from telearm.filters.base import Filter, FloatArray
 
 # The ufuncs of the hot path, bound once: a module global is a cheaper look-up than ``np.``'s attribute.
@@ -310,6 +311,154 @@ class FoldKalman(Filter):
         else:
             self._t = t
         return self._full_step(t, m, confidence)
+
+    def run(self, seq: AngleSequence, *, fresh: bool = True) -> AngleSequence:
+        """``Filter.run``: the same values as ``step`` frame by frame (tests/filters/test_fold_kalman.py holds
+        them equal to the bit). The constant-position model's common frames (steady, or a plain update: every
+        channel confident and within the gate) run on Python floats, the same IEEE operations in the same
+        order as ``step``'s numpy calls on (K,) rows, which on a handful of channels cost more than the
+        arithmetic; any other frame goes to ``step`` itself."""
+        if fresh:
+            self.reset()
+        n = len(seq)
+        out = np.empty_like(seq.values)
+        if n == 0:
+            return AngleSequence(seq.timestamps, out, seq.confidence.copy(), seq.channels)
+        times = seq.timestamps.tolist()
+        values = np.asarray(seq.values, dtype=np.float64)
+        conf = np.ascontiguousarray(seq.confidence, dtype=np.float64)
+        rows, crow = values.tolist(), [c.tobytes() for c in conf]
+        i = 0
+        while i < n:
+            if self._floats_apply(values.shape[1]):
+                i = self._run_floats(i, times, rows, crow, out)
+                if i >= n:
+                    break
+            out[i] = self.step(times[i], values[i], conf[i])
+            i += 1
+        return AngleSequence(seq.timestamps, out, seq.confidence.copy(), seq.channels)
+
+    def _floats_apply(self, k: int) -> bool:
+        """Whether the next frame may take the float path: the CP model on K channels all seen, fixed r."""
+        return (
+            self.model == "cp" and not self._adapt and self._k == k and self._all_seen and self._t is not None
+            and self._dt > 0.0
+        )  # fmt: skip
+
+    def _run_floats(
+        self, start: int, times: list[float], rows: list[list[float]], crow: list[bytes], out: FloatArray
+    ) -> int:
+        """Frames from ``start`` on Python floats while each is a steady or plain CP frame (``run``); returns
+        the first frame it left untouched, with the state written back so that ``step`` continues from it."""
+        assert self._t is not None
+        fold_angles, g2, rtol = self.fold_angles, self._g2, self.STEADY_RTOL
+        x0, x1, p00 = self._x0.tolist(), self._x1.tolist(), self._p00.tolist()
+        g0, g1 = self._g0.tolist(), self._g1.tolist()
+        rest_zero = not (self.P[1:].any() or self._gain[1].any())  # CP keeps the rate, P01 and P11 at 0
+        if not rest_zero:
+            return start
+        q, qdt = self.q, float(self._QF[2, 0])
+        t_prev, dt_model = self._t, self._dt
+        cbytes, rc, c_ok = self._cbytes, self._rc.tolist(), self._c_ok
+        dt_run, c_run = self._dt_run, self._c_run
+        p_run = self._p_run[0].tolist()
+        p_run_rest = bool((_abs(self.P[1:] - self._p_run[1:]) <= rtol * _abs(self.P[1:])).all())
+        steady, y2_gate = self._steady, self._y2_gate
+        r = self._r_hat.tolist()
+        copysign = math.copysign
+        done: list[list[float]] = []
+        i, n = start, len(times)
+        while i < n:
+            t, m, cb = times[i], rows[i], crow[i]
+            dt = t - t_prev
+            if not dt > 0:
+                break  # no interval: step decides
+            new_dt = abs(dt - dt_model) > 1e-9 * dt
+            if steady and not new_dt and cb == c_run:
+                nx0, nx1, row = [], [], []
+                for a, b, v, g, ga, gb in zip(x0, x1, m, y2_gate, g0, g1, strict=True):
+                    a = a + b * dt  # the mean's predict
+                    if fold_angles:
+                        d = 180.0 - a % 360.0
+                        e = d + copysign(1.0, d) * (v - 180.0)
+                    else:
+                        e = v - a
+                    if not e * e <= g:
+                        break  # gated, or NaN: step takes the frame from the steady state
+                    a = a + ga * e
+                    nx0.append(a)
+                    nx1.append(b + gb * e)
+                    row.append(180.0 - abs(a % 360.0 - 180.0) if fold_angles else a)
+                else:
+                    x0, x1 = nx0, nx1
+                    done.append(row)
+                    t_prev = t
+                    self._t_all = t
+                    i += 1
+                    continue
+                break
+            # a new interval or new confidences leave the steady state (as _steady_step does)
+            dt_m, q_dt = (dt, q * dt) if new_dt else (dt_model, qdt)  # _transition, for CP
+            if cb != cbytes:
+                c = np.frombuffer(cb).tolist()
+                ok = all(v > 0 for v in c)
+                new_rc = [a / v for a, v in zip(r, c, strict=True)] if ok else rc
+            else:
+                ok, new_rc = c_ok, rc
+            if not ok:
+                break
+            nx0, np00, ng0, s0, row = [], [], [], [], []
+            for a, v, pa, rca in zip(x0, m, p00, new_rc, strict=True):
+                pp = pa + q_dt  # the CP predict: P00 grows, the mean stays
+                if fold_angles:
+                    d = 180.0 - a % 360.0
+                    e = d + copysign(1.0, d) * (v - 180.0)
+                else:
+                    e = v - a
+                sa = pp + rca
+                if not e * e / sa <= g2:
+                    break  # gated or missing: step's full path
+                g = pp / sa
+                a = a + g * e
+                nx0.append(a)
+                np00.append(pp - g * pp)
+                ng0.append(g)
+                s0.append(sa)
+                row.append(180.0 - abs(a % 360.0 - 180.0) if fold_angles else a)
+            else:
+                x0, p00, g0 = nx0, np00, ng0
+                cbytes, c_ok, rc = cb, ok, new_rc
+                steady, dt_model, qdt = False, dt_m, q_dt
+                if self.steady_state and not self._any_out:
+                    if (
+                        dt_run == dt_model and cb == c_run and p_run_rest
+                        and all(abs(a - b) <= rtol * abs(a) for a, b in zip(p00, p_run, strict=True))
+                    ):  # fmt: skip
+                        steady, y2_gate = True, [g2 * v for v in s0]
+                    else:
+                        dt_run, c_run, p_run, p_run_rest = dt_model, cb, p00, True
+                if self._any_out:
+                    self._n_out = [0] * self._k
+                    self._any_out = False
+                done.append(row)
+                t_prev = t
+                self._t_all = t
+                i += 1
+                continue
+            break
+        if i > start:
+            out[start:i] = done
+            self._t, self._dt = t_prev, dt_model
+            self._QF[2] = qdt
+            self._x0[:], self._x1[:], self._p00[:] = x0, x1, p00
+            self._g0[:], self._g1[:] = g0, g1
+            self._cbytes, self._c_ok, self._rc[:] = cbytes, c_ok, rc
+            self._dt_run, self._c_run = dt_run, c_run
+            self._p_run[0] = p_run
+            if p_run_rest:
+                self._p_run[1:] = self.P[1:]
+            self._steady, self._y2_gate = steady, y2_gate
+        return i
 
     def _steady_step(self, t: float, m: FloatArray, confidence: FloatArray) -> FloatArray | None:
         """The frozen-gain frame; None if this frame must take the full path (untouched if its interval or
