@@ -12,7 +12,7 @@ import pytest
 from telearm.cli import DEMO_RECORDING, main
 from telearm.cli import batch as batch_cli
 from telearm.cli.options import PipelineSpec, build_pipeline
-from telearm.formats import FormatError, read_skeletons, write_csv
+from telearm.formats import FormatError, csv_generic, read_skeletons, write_csv
 from telearm.formats.csv_generic import read_csv, read_csv_chunks
 from telearm.skeleton import SkeletonSequence
 
@@ -31,8 +31,18 @@ def _joined(chunks: list[SkeletonSequence]) -> dict[str, np.ndarray]:
     return {a: np.concatenate([getattr(c, a) for c in chunks]) for a in ("timestamps", "positions", "confidence")}
 
 
+@pytest.fixture(params=["pyarrow", "numpy"])
+def parser(request: pytest.FixtureRequest, monkeypatch: pytest.MonkeyPatch) -> str:
+    """The chunked reader with each of its parsers: pyarrow's (the parquet extra) and numpy's (the core)."""
+    if request.param == "pyarrow":
+        pytest.importorskip("pyarrow.csv", reason="pyarrow's CSV parser comes with the [parquet] extra")
+    else:
+        monkeypatch.setattr(csv_generic, "_arrow_csv", lambda: None)
+    return str(request.param)
+
+
 @pytest.mark.parametrize("frames", [1, 10, 64, 100_000])
-def test_chunked_reader_gives_read_csv_arrays(demo_csv: Path, frames: int) -> None:
+def test_chunked_reader_gives_read_csv_arrays(demo_csv: Path, frames: int, parser: str) -> None:
     whole = read_csv(demo_csv)
     chunks = list(read_csv_chunks(demo_csv, frames))
     assert all(len(c) <= frames for c in chunks)
@@ -49,20 +59,32 @@ def test_chunked_reader_gives_read_csv_arrays(demo_csv: Path, frames: int) -> No
         lambda cells: ["0.0"] + cells[1:],  # time goes back, past a chunk boundary
         lambda cells: cells[:4] + ["1.5"] + cells[5:],  # a confidence out of [0, 1] (SpineBase_c)
         lambda cells: cells[:1] + [" "] + cells[2:],  # a blank cell with a space: read_csv's NaN
+        lambda cells: cells[:1] + [f'"{cells[1]}"'] + cells[2:],  # a quoted number: read_csv has no quoting
+        lambda cells: cells[:1] + ["1_0"] + cells[2:],  # Python's float() reads it, numpy's parsers do not
+        lambda cells: cells[:1] + ["+.5", "5.", "NAN", "-iNf", "1e400", "-nan"] + cells[7:],  # odd but numbers
+        lambda cells: cells[:1] + ["0x10"] + cells[2:],
+        lambda cells: cells[:-1] + [cells[-1] + "\r"],  # CRLF on one line
+        lambda cells: cells[:3] + [cells[3] + "\r" + cells[0]] + cells[4:],  # a line ended by CR alone
+        lambda cells: cells[:1] + ["1.5\x0c"] + cells[2:],  # a form feed: a line break to read_csv
     ],
 )
-def test_chunked_reader_raises_or_reads_as_read_csv(demo_csv: Path, tmp_path: Path, edit) -> None:  # type: ignore[no-untyped-def]
+@pytest.mark.parametrize("newline", ["\n", "\r\n"], ids=["LF", "CRLF"])
+def test_chunked_reader_raises_or_reads_as_read_csv(  # type: ignore[no-untyped-def]
+    demo_csv: Path, tmp_path: Path, edit, newline: str, parser: str
+) -> None:
     lines = demo_csv.read_text().splitlines()
     row = 150  # past the first chunks of 64
     lines[row] = ",".join(edit(lines[row].split(",")))
     bad = tmp_path / "edited.csv"
-    bad.write_text("\n".join(lines) + "\n")
+    bad.write_bytes((newline.join(lines) + newline).encode("utf-8"))
     try:
         expected = read_csv(bad)
     except FormatError as e:
         with pytest.raises(FormatError) as got:
             list(read_csv_chunks(bad, 64))
-        assert str(got.value) == str(e) and f"line {row + 1}" in str(e)
+        assert str(got.value) == str(e)
+        # read_csv names the line, but for a number only Python's float() reads (it names the rows then)
+        assert f"line {row + 1}" in str(e) or "unparseable numbers" in str(e)
     else:
         for name, joined in _joined(list(read_csv_chunks(bad, 64))).items():
             np.testing.assert_array_equal(joined, getattr(expected, name))

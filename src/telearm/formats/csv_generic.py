@@ -10,10 +10,11 @@ An all-zero position means "not tracked" (as in Kinect files), so confidence 0: 
 
 from __future__ import annotations
 
+import io
 import warnings
 from collections.abc import Iterator, Sequence
 from itertools import islice
-from typing import TextIO
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -129,18 +130,22 @@ CHUNK_FRAMES = 8192
 def read_csv_chunks(path: PathArg, frames: int = CHUNK_FRAMES) -> Iterator[SkeletonSequence]:
     """:func:`read_csv`'s recording as consecutive chunks of at most ``frames`` rows, read as it goes.
 
-    The same arrays as :func:`read_csv`, cut in pieces; each chunk's text goes through one ``np.fromstring``.
-    Anything that fast path does not take exactly (an empty-looking cell with spaces, a bad number, a row
-    of the wrong width, text that is not UTF-8, timestamps out of order, a confidence out of range) hands over to
-    :func:`read_csv` itself, so the error raised is its own, naming the line.
+    The same arrays as :func:`read_csv`, cut in pieces. Each chunk's rows are parsed in one call: by pyarrow's
+    CSV reader where it is installed (the ``parquet`` extra; it parses numbers several times faster than
+    numpy's text parsing), else by one ``np.fromstring``. Anything that fast path does not take exactly (an
+    empty-looking cell with spaces, a quote, a bad number, a row of the wrong width, text that is not UTF-8,
+    timestamps out of order, a confidence out of range) hands over to :func:`read_csv` itself, so the error
+    raised is its own, naming the line.
     """
     if frames < 1:
         raise ValueError(f"frames per chunk must be >= 1, got {frames}")
     done = 0  # frames already yielded
     try:
-        with open(path, encoding="utf-8-sig", newline="") as fh:
+        with open(path, "rb") as fh:
             header_no, header = _first_row(fh)
             if header is None:
+                raise _NotFastError
+            if "\r" in header:  # a line ended by CR alone: read_csv splits lines as text does
                 raise _NotFastError
             columns = [c.strip() for c in header.split(",")]
             joints, cols = _parse_header(path, header_no, columns)
@@ -153,11 +158,12 @@ def read_csv_chunks(path: PathArg, frames: int = CHUNK_FRAMES) -> Iterator[Skele
                 else JointSet("generic_csv", joints, {j: j for j in joints})
             )
             last_t = -np.inf
+            parse = _arrow_table if _arrow_csv() is not None else _text_table
             while True:
                 lines = list(islice(fh, frames))
                 if not lines:
                     break
-                table = _fast_table(lines, len(columns))
+                table = parse(lines, len(columns))
                 if table is None:
                     raise _NotFastError
                 t = table[:, 0]
@@ -182,15 +188,67 @@ def read_csv_chunks(path: PathArg, frames: int = CHUNK_FRAMES) -> Iterator[Skele
             yield whole.slice(k, k + frames)
 
 
+#: What str.splitlines (read_csv) ends a line at besides CR and LF.
+_OTHER_LINE_BREAKS = ("\x0b", "\x0c", "\x1c", "\x1d", "\x1e", "\x85", "\u2028", "\u2029")
+
+
 class _NotFastError(Exception):
     """The fast path cannot take this text as it is: read_csv decides."""
 
 
-def _first_row(fh: TextIO) -> tuple[int, str | None]:
-    for no, line in enumerate(fh, start=1):
+def _first_row(fh: BinaryIO) -> tuple[int, str | None]:
+    for no, raw in enumerate(fh, start=1):
+        line = raw.decode("utf-8-sig" if no == 1 else "utf-8")  # a BOM only opens the file
         if line.strip():
             return no, line.rstrip("\r\n")
     return 0, None
+
+
+def _text_table(lines: list[bytes], ncols: int) -> FloatArray | None:
+    """:func:`_fast_table` of raw lines (UnicodeDecodeError if they are not UTF-8)."""
+    return _fast_table([b.decode("utf-8") for b in lines], ncols)
+
+
+def _arrow_csv() -> Any:
+    """pyarrow's CSV module, or None without the ``parquet`` extra (then numpy parses)."""
+    try:
+        import pyarrow.csv
+    except ImportError:
+        return None
+    return pyarrow.csv
+
+
+def _arrow_table(lines: list[bytes], ncols: int) -> FloatArray | None:
+    """Rows of ``ncols`` comma-separated numbers (empty cells: NaN) as one array, parsed by pyarrow, or None
+    where the text is not exactly that (read_csv then says which): the rules of :func:`_fast_table`, with
+    quotes taken as text (no quoting, as read_csv has none) so that a quoted number is not a number."""
+    import pyarrow as pa
+
+    pc = _arrow_csv()
+    block = b"".join(lines)
+    if b" " in block or b"\t" in block:  # read_csv strips each cell; pyarrow would refuse or keep the blanks
+        return None
+    if block.count(b"\r") != block.count(b"\r\n"):  # a line ended by CR alone: read_csv's line numbers
+        return None
+    names = [f"c{k}" for k in range(ncols)]
+    try:
+        table = pc.read_csv(
+            io.BytesIO(block),
+            read_options=pc.ReadOptions(column_names=names, use_threads=False, block_size=max(len(block), 1)),
+            parse_options=pc.ParseOptions(quote_char=False, double_quote=False, escape_char=False),
+            convert_options=pc.ConvertOptions(
+                column_types=dict.fromkeys(names, pa.float64()), null_values=[""], strings_can_be_null=False,
+                quoted_strings_can_be_null=False,
+            ),
+        )  # fmt: skip
+    except pa.ArrowInvalid:  # a bad number, a row of the wrong width, ...
+        return None
+    if table.num_columns != ncols or table.num_rows == 0:
+        return None
+    out = np.empty((table.num_rows, ncols))
+    for j, column in enumerate(table.columns):
+        out[:, j] = column.to_numpy()  # a null (an empty cell) is NaN
+    return out
 
 
 def _fast_table(lines: list[str], ncols: int) -> FloatArray | None:
@@ -202,6 +260,8 @@ def _fast_table(lines: list[str], ncols: int) -> FloatArray | None:
         return None
     text = "," + ",".join(rows) + ","
     if " " in text or "\t" in text:  # np.fromstring reads blanks its own way: read_csv strips each cell
+        return None
+    if any(c in text for c in _OTHER_LINE_BREAKS):  # np.fromstring skips them; read_csv ends a line there
         return None
     while ",," in text:
         text = text.replace(",,", ",nan,")
