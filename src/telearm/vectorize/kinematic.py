@@ -36,7 +36,7 @@ from telearm.angles import AngleSequence
 from telearm.filters.base import Filter
 from telearm.kinematics import ArmChain, RobotModel
 from telearm.kinematics.ik import solve_floats
-from telearm.pose.arm_pose import ARMS, SEGMENTS, arm_pose_floats
+from telearm.pose.arm_pose import ARMS, SEGMENTS, arm_pose, arm_pose_floats
 from telearm.pose.body_frame import FRAME_JOINTS
 from telearm.pose.gate import TrackingGate
 from telearm.skeleton import JointSet, Skeleton, SkeletonSequence
@@ -230,17 +230,23 @@ class KinematicRetargeter(Vectorizer):
         if self.use_gate:
             gated, rejected = self.gate.run(seq, fresh=fresh)
             conf_in = gated.confidence
-        frames = [arm_pose_floats(seq.positions[i], conf_in[i], seq.joint_set) for i in range(n)]
-        directions: list[list[Sequence[float] | None]] = [d for d, _, _ in frames]
-        seg_conf = [c for _, c, _ in frames]
+        # the arm pose of every frame at once: arm_pose_floats' kernel on arrays, the same bits
+        # (tests/pose/test_pose_one_frame.py); NaN directions exactly where a segment's confidence is 0
+        pose = arm_pose(seq.positions, conf_in, seq.joint_set)
+        seg_conf: list[list[float]] = pose.confidence.tolist()
+        directions: list[list[Sequence[float] | None]]
         if self.direction_filter is not None:
-            rows = [[v for d in dirs for v in (_NAN3 if d is None else d)] for dirs in directions]
-            flat = np.array(rows, dtype=np.float64).reshape(n, 12)
-            c12 = np.repeat(np.array(seg_conf, dtype=np.float64).reshape(n, 4), 3, axis=1)
+            flat = pose.directions.reshape(n, 12)
+            c12 = np.repeat(pose.confidence, 3, axis=1)
             smooth = self.direction_filter.run(
                 AngleSequence(seq.timestamps, flat, c12, _DIRECTION_CHANNELS), fresh=fresh
             )
             directions = [_unit_rows(row) for row in smooth.values.tolist()]
+        else:
+            directions = [
+                [d if c > 0.0 else None for d, c in zip(dirs, confs, strict=True)]
+                for dirs, confs in zip(pose.directions.tolist(), seg_conf, strict=True)
+            ]
         values = np.empty((n, len(self.channels)))
         conf = np.empty_like(values)
         unreachable = np.zeros((n, len(self.arms)), dtype=np.int64)
