@@ -123,7 +123,9 @@ class ParquetWriter:
         fields = [pa.field(n, pa.float64()) for n in names[:-4]]
         fields += [pa.field(n, pa.int64()) for n in names[-4:-2]] + [pa.field(n, pa.string()) for n in names[-2:]]
         self._schema = pa.schema(fields)
-        self._writer: Any = pq.ParquetWriter(str(path), self._schema)
+        # dictionary pages only for the text columns (few states; lines that repeat while servos hold): on the
+        # float columns they cost more time than they save space
+        self._writer: Any = pq.ParquetWriter(str(path), self._schema, use_dictionary=names[-2:])
 
     def write(self, chunk: AnglesChunk) -> None:
         r = chunk.result
@@ -133,7 +135,8 @@ class ParquetWriter:
             [r.raw.timestamps, r.raw.values, r.raw.confidence, r.filtered.values, r.servo, r.speeds,
              chunk.operator, chunk.robot]
         )  # fmt: skip
-        arrays = [self._pa.array(floats[:, j]) for j in range(floats.shape[1])]
+        columns = np.ascontiguousarray(floats.T)  # each column one contiguous run: pyarrow takes it as it is
+        arrays = [self._pa.array(c) for c in columns]
         arrays += [self._pa.array(rejected), self._pa.array(unreachable)]
         arrays += [self._pa.array(states, self._pa.string()), self._pa.array(lines, self._pa.string())]
         self._writer.write_table(self._pa.Table.from_arrays(arrays, schema=self._schema))
