@@ -1,12 +1,16 @@
 """Batch ``telearm angles`` end to end: frames/s with CSV and with Parquet output, and peak memory, in one run.
 
-    .venv/bin/python bench/batch.py [--frames 100000] [--memory-frames 100000 1000000] [--json out.json]
+    .venv/bin/python bench/batch.py [--frames 100000] [--memory-frames 100000 1000000] [--options "..."]
+                                    [--json out.json]
 
 The recording is the bundled KERAAL Kinect sample repeated (timestamps continued at its own rate) and
 written once as a generic CSV, the format the batch reads as it goes. Each ``telearm angles`` run is its own
-process: frames/s are over the whole command (interpreter start, imports, read, pipeline, write) and over
-what the command itself reports (read to written); peak memory is that process's maximum resident set
-(``os.wait4``). Wall-clock on a shared machine: compare rows of one run with each other.
+process: frames/s are over the whole command (interpreter start, imports, read, pipeline, write), over what
+the command itself reports (read to written), and over the process's CPU time (user + system, ``os.wait4``:
+what a busy shared machine changes least); peak memory is that process's maximum resident set. The reader
+rows time the chunked CSV reader alone (``read_csv_chunks``, each in its own process) with each of its
+parsers: pyarrow's (the ``parquet`` extra) and numpy's (the core). Wall-clock on a shared machine: compare
+rows of one run with each other.
 """
 
 from __future__ import annotations
@@ -66,15 +70,41 @@ def run_angles(recording: Path, out: Path, options: list[str]) -> dict[str, floa
     if m is None:
         raise RuntimeError(f"unexpected output of telearm angles: {stdout!r}")
     frames, own = int(m.group(1)), float(m.group(2))
+    cpu = usage.ru_utime + usage.ru_stime
     return {
         "frames": frames,
         "wall_s": wall,
         "frames_per_s": frames / wall,
         "command_s": own,
         "command_frames_per_s": frames / own,
+        "cpu_s": cpu,
+        "cpu_frames_per_s": frames / cpu,
         "peak_rss_mb": usage.ru_maxrss / 1024,  # kilobytes on Linux
         "out_mb": out.stat().st_size / 1e6,
     }
+
+
+_READ = """
+import sys, time
+from telearm.formats import csv_generic
+if sys.argv[2] == "numpy":
+    csv_generic._arrow_csv = lambda: None
+elif csv_generic._arrow_csv() is None:
+    sys.exit("pyarrow is not installed (the parquet extra)")
+t0, c0 = time.perf_counter(), time.process_time()
+n = sum(len(c) for c in csv_generic.read_csv_chunks(sys.argv[1]))
+print(n, time.perf_counter() - t0, time.process_time() - c0)
+"""
+
+
+def time_reader(recording: Path, parser: str) -> dict[str, float]:
+    """``read_csv_chunks`` over the recording in its own process with ``parser`` (pyarrow or numpy)."""
+    out = subprocess.run(
+        [sys.executable, "-c", _READ, str(recording), parser], capture_output=True, text=True, check=True
+    ).stdout.split()
+    frames, wall, cpu = int(out[0]), float(out[1]), float(out[2])
+    return {"frames": frames, "wall_s": wall, "frames_per_s": frames / wall, "cpu_s": cpu,
+            "cpu_frames_per_s": frames / cpu}  # fmt: skip
 
 
 def main() -> None:
@@ -98,14 +128,22 @@ def main() -> None:
             f"telearm angles {args.options or '(default pipeline)'}, "
             f"the KERAAL sample repeated to {args.frames:,} frames"
         )
-        print(f"  {'output':8s} {'frames/s':>10s} {'(command)':>10s} {'peak MB':>8s} {'out MB':>7s}")
+        print(
+            f"  {'output':8s} {'frames/s':>10s} {'(command)':>10s} {'(CPU)':>10s} {'peak MB':>8s} {'out MB':>7s}"
+        )
         for kind in ("csv", "parquet"):
             r = run_angles(recordings[args.frames], d / f"out.{kind}", options)
             results["speed"][kind] = r  # type: ignore[index]
             print(
                 f"  {kind:8s} {r['frames_per_s']:10,.0f} {r['command_frames_per_s']:10,.0f} "
-                f"{r['peak_rss_mb']:8.0f} {r['out_mb']:7.0f}"
+                f"{r['cpu_frames_per_s']:10,.0f} {r['peak_rss_mb']:8.0f} {r['out_mb']:7.0f}"
             )
+        print("the CSV reader alone (read_csv_chunks), by parser")
+        results["reader"] = {}
+        for parser in ("pyarrow", "numpy"):
+            r = time_reader(recordings[args.frames], parser)
+            results["reader"][parser] = r  # type: ignore[index]
+            print(f"  {parser:8s} {r['frames_per_s']:10,.0f} frames/s, {r['cpu_frames_per_s']:10,.0f} on CPU time")
         print("peak memory by recording length (Parquet output)")
         for n in args.memory_frames:
             same = n == args.frames  # the Parquet speed row is that run
