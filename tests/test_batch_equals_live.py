@@ -93,6 +93,25 @@ def test_batch_sends_what_live_sends_with_checksums_and_rest_across_chunk_border
     assert any(RESTING in s for s in parts[0].states) and any(b"*" in d for d in parts[0].data)
 
 
+@pytest.mark.parametrize("protocol", ["maestro", "ssc32"])
+def test_a_protocol_without_a_table_encoder_is_encoded_frame_by_frame(protocol: str) -> None:
+    """Protocols without ``encode_table`` (the Maestro keeps state: it sends a speed only when it changes)
+    get commands and ``encode`` frame by frame in the batch too, across chunk borders."""
+    import tomllib
+
+    data = tomllib.loads(Path(ROBOT).read_text())
+    data["robot"]["protocol"] = protocol
+    data["safety"]["rest_after_s"] = 0.3
+    robot = parse_robot(data, f"telebot-{protocol}")
+
+    def make() -> Pipeline:
+        return Pipeline(PaperVectorizer(), make_filter("telearm"), robot)
+
+    live, batch = make(), make()
+    assert not hasattr(batch.protocol, "encode_table")
+    _assert_batch_is_live(live, batch, _hostile(read_skeletons(DEMO_RECORDING), 4), chunk=29)
+
+
 SHARED = [
     "kinect_v1/msr_action3d/a01_s01_e01_skeleton3D.txt",
     "kinect_v1/msr_action3d/a13_s01_e03_skeleton3D.txt",
