@@ -5,7 +5,8 @@ the raw angles reported are always those of the unsmoothed skeleton, so "raw vs 
 
 This is the one module that knows every stage. It runs them two ways that give the same numbers:
 ``process`` one frame at a time (live), and ``run_batch`` on a whole recording (evaluation, ``telearm
-angles``), where the vectorizer and servo map run vectorised over time and only the recursive parts step.
+angles``), where the vectorizer, the servo map, the safety rules and the protocol's lines run vectorised over
+time and only the recursive filters step.
 
 Safety, per servo, owned here and nowhere else:
 
@@ -64,8 +65,9 @@ class SafetyCounters:
 class Safety:
     """Decides, per servo and frame, what is actually sent (see the module docstring).
 
-    Written once, on Python floats (``step_frame``): the rules are recursive, so live and batch both take
-    them a frame at a time, and on eight servos numpy's per-call cost would be most of the work."""
+    Live takes them a frame at a time on Python floats (``step_frame``: on eight servos numpy's per-call cost
+    would be most of the work); batch a chunk at a time as array operations (``step_chunk``), which tests
+    hold equal to ``step_frame`` frame by frame."""
 
     def __init__(self, servo_map: ServoMap, rest_after_s: float, rest_speed: float) -> None:
         self.map = servo_map

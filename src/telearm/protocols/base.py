@@ -36,7 +36,11 @@ class Reply:
 
 
 class WireProtocol(Protocol):
-    """Commands to bytes for one kind of servo controller, and what the host reads back from it."""
+    """Commands to bytes for one kind of servo controller, and what the host reads back from it.
+
+    A stateless protocol may also have ``encode_table(servo_ids, angles, speeds, checksum)``: every frame of a
+    batch chunk at once, as text (``telearm_ascii.encode_table``); the batch then uses it instead of ``encode``
+    frame by frame."""
 
     name: str
     #: The highest servo id (channel number) the protocol can carry; ids start at 0.
