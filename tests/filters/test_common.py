@@ -11,6 +11,7 @@ frame; an offline smoother (``causal = False``, the yardsticks ``rts`` and ``zer
 
 from __future__ import annotations
 
+import itertools
 from typing import Any
 
 import numpy as np
@@ -125,6 +126,12 @@ def test_causal_filters_do_not_see_the_future(name: str, params: dict[str, Any])
         stepped = np.array([g.step(float(t), v, c) for t, v, c in zip(seq.timestamps, seq.values, seq.confidence,
                                                                         strict=True)])  # fmt: skip
         assert np.array_equal(stepped, whole, equal_nan=True)
+        h = make_filter(name, **params)  # a recording taken in chunks (telearm angles): the same values
+        cuts = [0, 37, 110, 111, 250, len(seq)]
+        pieces = [AngleSequence(seq.timestamps[a:b], seq.values[a:b], seq.confidence[a:b], seq.channels)
+                  for a, b in itertools.pairwise(cuts)]  # fmt: skip
+        parts = [h.run(p, fresh=k == 0).values for k, p in enumerate(pieces)]
+        assert np.array_equal(np.concatenate(parts), whole, equal_nan=True)
     else:
         assert not np.allclose(changed.values[cut - 10 : cut], whole[cut - 10 : cut], equal_nan=True)
         with pytest.raises(TypeError, match="offline smoother"):

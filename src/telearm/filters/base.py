@@ -84,3 +84,18 @@ class Passthrough(Filter):
             self._last = np.full(x.shape, np.nan)
         self._last = np.where(valid, x, self._last)
         return self._last.copy()
+
+    def run(self, seq: AngleSequence, *, fresh: bool = True) -> AngleSequence:
+        """``step`` over every frame at once: each channel's last valid value carried forward (a selection, no
+        arithmetic, so the same values as stepping)."""
+        if fresh:
+            self.reset()
+        x = np.asarray(seq.values, dtype=np.float64)
+        if len(x) == 0:
+            return AngleSequence(seq.timestamps, x.copy(), seq.confidence.copy(), seq.channels)
+        valid = (seq.confidence > 0) & np.isfinite(x)
+        last = np.maximum.accumulate(np.where(valid, np.arange(len(x))[:, None], -1), axis=0)
+        carry = np.full(x.shape[1], np.nan) if self._last is None else self._last
+        out = np.where(last >= 0, x[np.maximum(last, 0), np.arange(x.shape[1])], carry)
+        self._last = out[-1].copy()
+        return AngleSequence(seq.timestamps, out, seq.confidence.copy(), seq.channels)
