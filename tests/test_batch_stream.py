@@ -51,6 +51,22 @@ def test_chunked_reader_gives_read_csv_arrays(demo_csv: Path, frames: int, parse
         np.testing.assert_array_equal(joined, getattr(whole, name))
 
 
+def test_blank_lines_after_the_last_row_stay_on_the_fast_path(
+    demo_csv: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, parser: str
+) -> None:
+    """A chunk of nothing but blank lines (a file's trailing ones) is no reason to read the file again whole."""
+    padded = tmp_path / "padded.csv"
+    padded.write_text(demo_csv.read_text() + "\n" * 150 + "  \n")
+    whole = read_csv(padded)
+
+    def refuse(path: object) -> None:
+        raise AssertionError("read_csv was asked: the fast path gave up")
+
+    monkeypatch.setattr(csv_generic, "read_csv", refuse)
+    for name, joined in _joined(list(read_csv_chunks(padded, 64))).items():
+        np.testing.assert_array_equal(joined, getattr(whole, name))
+
+
 @pytest.mark.parametrize(
     "edit",
     [

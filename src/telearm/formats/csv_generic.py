@@ -163,6 +163,8 @@ def read_csv_chunks(path: PathArg, frames: int = CHUNK_FRAMES) -> Iterator[Skele
                 lines = list(islice(fh, frames))
                 if not lines:
                     break
+                if not any(line.strip() for line in lines):
+                    continue  # blank lines carry no rows (a file's trailing ones), as in read_csv
                 table = parse(lines, len(columns))
                 if table is None:
                     raise _NotFastError
