@@ -42,7 +42,7 @@ def test_the_operator_drives_the_robot_and_the_robot_rests_when_it_stops(
         assert rig.wait_robot_ready(robot_out), robot_out.read_text()
         op, op_out = rig.start_operator(rig.robot_port, RECORDING)
         assert op.wait(timeout=60) == 0, op_out.read_text()
-        assert wait_until(lambda: "resting" in _modes(rig), 10), _modes(rig)
+        assert wait_until(lambda: _modes(rig)[-1:] == ["resting"], 10), _modes(rig)  # the rest after the end
         robot.send_signal(signal.SIGTERM)
         assert robot.wait(timeout=20) == 0, robot_out.read_text()
     assert _modes(rig)[0] == "tracking" and _modes(rig)[-2:] == ["holding", "resting"]
@@ -82,7 +82,7 @@ def test_faults_on_the_network_never_take_a_servo_past_its_limits(
             _wait_for_session(rig, robot_out)
             proxy.set_faults(FAULTS[name])  # after the handshake: the fault is on the frames
             assert op.wait(timeout=60) == 0, op_out.read_text()
-            assert wait_until(lambda: "resting" in _modes(rig), 10), _modes(rig)
+            assert wait_until(lambda: _modes(rig)[-1:] == ["resting"], 10), _modes(rig)  # the rest after the end
         robot.send_signal(signal.SIGTERM)
         assert robot.wait(timeout=20) == 0, robot_out.read_text()
     summary = _summary(rig)
@@ -132,7 +132,7 @@ def test_a_restarted_operator_takes_over_and_the_takeover_is_logged(rig: Station
         first.wait(timeout=10)
         second, second_out = rig.start_operator(rig.robot_port, RECORDING, trace="second")
         assert second.wait(timeout=60) == 0, second_out.read_text()
-        assert wait_until(lambda: "resting" in _modes(rig), 10), _modes(rig)
+        assert wait_until(lambda: _modes(rig)[-1:] == ["resting"], 10), _modes(rig)  # the rest after the end
         robot.send_signal(signal.SIGTERM)
         assert robot.wait(timeout=20) == 0, robot_out.read_text()
     first_session = rig.robot_events("session")[0]["session"]
