@@ -70,7 +70,7 @@ void Controller::apply(uint32_t now_ms) {
     if (kind == FrameKind::Move) {  // nearly every frame: first, without the switch
       const uint8_t ch = fr.channel;
       Ramp& r = ramp_[ch];
-      r.target = limits_[ch].clamp_mdeg(mul16(fr.value, 100u));  // not a 32x32 __mulsi3
+      r.target = limits_[ch].clamp_tenths(fr.value);
       r.speed = fr.speed;
       attached = static_cast<uint8_t>(attached | kBit[ch]);
       moved = true;
@@ -125,6 +125,26 @@ void Controller::recompute(uint8_t ms) {
       ramp_[i].next = ramp_[i].base;
     }
   }
+}
+
+void Controller::recompute(uint8_t ms, uint16_t* ticks) {
+  uint8_t bits = attached_;
+  for (uint8_t i = 0; i < config::kChannels; ++i, bits = static_cast<uint8_t>(bits >> 1)) {
+    Ramp& r = ramp_[i];
+    if (bits & 1u) {
+      r.recompute(ms);
+      ticks[i] = limits_[i].pulse_ticks(r.next);
+    } else {
+      r.next = r.base;
+      ticks[i] = 0;
+    }
+  }
+}
+
+void Controller::next_pulses(uint16_t* ticks) const {
+  uint8_t bits = attached_;
+  for (uint8_t i = 0; i < config::kChannels; ++i, bits = static_cast<uint8_t>(bits >> 1))
+    ticks[i] = (bits & 1u) ? limits_[i].pulse_ticks(ramp_[i].next) : 0;
 }
 
 void Controller::reply_ok(uint8_t n) {

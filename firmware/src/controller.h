@@ -32,6 +32,11 @@ class Controller {
   void advance();
   // Outputs changed before next() went out; the next frame starts `ms` after the one on the pins.
   void recompute(uint8_t ms = kFrameMs);
+  // recompute(ms) and the next frame's pulse widths (ticks[ch], 0 for a detached channel) in one pass
+  // over the channels: the work of a line's frame rebuild.
+  void recompute(uint8_t ms, uint16_t* ticks);
+  // The next frame's pulse widths, 0 for a detached channel (no pulse, no map).
+  void next_pulses(uint16_t* ticks) const;
 
   static constexpr uint8_t channels() { return config::kChannels; }
   bool attached(uint8_t ch) const { return (attached_ >> ch) & 1u; }

@@ -46,15 +46,17 @@ ChannelLimits::ChannelLimits(const config::ChannelConfig& c)
   if (span_ == 0) {
     lo_ = 0;
     hi_ = kMaxMdeg;
-    return;
+  } else {
+    int32_t a = angle_at(t0_, span_, tmin_, span_ > 0);
+    int32_t b = angle_at(t0_, span_, tmax_, span_ < 0);
+    int32_t lo = span_ > 0 ? a : b;
+    int32_t hi = span_ > 0 ? b : a;
+    lo_ = static_cast<uint32_t>(clamp32(lo, 0, static_cast<int32_t>(kMaxMdeg)));
+    hi_ = static_cast<uint32_t>(clamp32(hi, 0, static_cast<int32_t>(kMaxMdeg)));
+    if (lo_ > hi_) lo_ = hi_;  // limits that no angle reaches: pin the target at one end
   }
-  int32_t a = angle_at(t0_, span_, tmin_, span_ > 0);
-  int32_t b = angle_at(t0_, span_, tmax_, span_ < 0);
-  int32_t lo = span_ > 0 ? a : b;
-  int32_t hi = span_ > 0 ? b : a;
-  lo_ = static_cast<uint32_t>(clamp32(lo, 0, static_cast<int32_t>(kMaxMdeg)));
-  hi_ = static_cast<uint32_t>(clamp32(hi, 0, static_cast<int32_t>(kMaxMdeg)));
-  if (lo_ > hi_) lo_ = hi_;  // limits that no angle reaches: pin the target at one end
+  lo_tenths_ = static_cast<uint16_t>((lo_ + 99u) / 100u);
+  hi_tenths_ = static_cast<uint16_t>(hi_ / 100u);
 }
 
 

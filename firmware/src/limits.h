@@ -41,6 +41,13 @@ class ChannelLimits {
   }
   // The target angle range whose pulses lie inside the hard limits.
   uint32_t clamp_mdeg(uint32_t mdeg) const { return mdeg < lo_ ? lo_ : (mdeg > hi_ ? hi_ : mdeg); }
+  // clamp_mdeg(tenths * 100) for tenths 0..1800, compared in 16 bits (a line's moves come in tenths):
+  // tenths * 100 < lo_ exactly when tenths < ceil(lo_ / 100), and > hi_ when tenths > floor(hi_ / 100).
+  uint32_t clamp_tenths(uint16_t tenths) const {
+    if (tenths < lo_tenths_) return lo_;
+    if (tenths > hi_tenths_) return hi_;
+    return static_cast<uint32_t>(static_cast<uint16_t>(tenths * 25u)) << 2;  // * 100, in 16 bits first
+  }
   uint32_t lo_mdeg() const { return lo_; }
   uint32_t hi_mdeg() const { return hi_; }
 
@@ -54,6 +61,8 @@ class ChannelLimits {
   uint16_t tmax_;
   uint32_t lo_;
   uint32_t hi_;
+  uint16_t lo_tenths_;  // ceil(lo_ / 100)
+  uint16_t hi_tenths_;  // floor(hi_ / 100)
 };
 
 // 16 x 16 -> 32: the AVR's MUL-based __umulhisi3, not a 32 x 32 __mulsi3.

@@ -18,14 +18,17 @@ void write_reply(void*, const char* s, uint8_t n) { uart::write(s, n); }
 
 Controller controller(&write_reply, nullptr);
 
-void publish(uint16_t gap_ticks = 0) {
+void publish() {
   uint16_t ticks[config::kChannels];
-  const uint8_t mask = controller.attached_mask();
-  uint8_t bits = mask;
-  for (uint8_t ch = 0; ch < config::kChannels; ++ch, bits = static_cast<uint8_t>(bits >> 1)) {
-    ticks[ch] = (bits & 1u) ? controller.next_pulse_ticks(ch) : 0;  // detached: no pulse, no map
-  }
-  servo::publish(ticks, mask, gap_ticks);
+  controller.next_pulses(ticks);
+  servo::publish(ticks, controller.attached_mask());
+}
+
+// Steps the ramps for a next frame `ms` after the one on the pins, maps them and publishes it.
+void publish_for(uint8_t ms) {
+  uint16_t ticks[config::kChannels];
+  controller.recompute(ms, ticks);
+  servo::publish(ticks, controller.attached_mask(), static_cast<uint16_t>(ms * 2000u));
 }
 
 // A line changed the outputs after the frame on the pins was taken: the next one starts early.
@@ -34,15 +37,13 @@ bool early_pending = false;
 // Steps the ramps for a next frame that starts as soon as allowed, publishes it and brings it in.
 void publish_early() {
   const uint8_t ms = servo::early_ms();
-  controller.recompute(ms);
-  publish(static_cast<uint16_t>(ms * 2000u));
+  publish_for(ms);
   const uint8_t planned = servo::start_early(ms);
   // The frame starts later than the ramps were stepped for (the frame before it ends late, or the
   // timer took the plan first): step them again (jumps and ramps at rest do not care how long a frame
   // is). A later start than the delays were built for only spaces the pulses more.
   if (planned != ms && controller.ramping() && servo::retract()) {
-    controller.recompute(planned);
-    publish(static_cast<uint16_t>(planned * 2000u));
+    publish_for(planned);
     servo::start_early(planned);
   }
 }

@@ -93,6 +93,7 @@ Error Parser::parse(uint8_t n, bool* open, uint8_t* n_frames) {
   const uint8_t* const end = buf_ + n;
   buf_[n] = '\n';  // the sentinel: never in the line (the LF ends it), refused by every rule in a frame
   uint8_t count = 0;
+  Frame* out = frames_;  // frames_[count]: a pointer bumped, not an index multiplied by sizeof(Frame)
   bool single = false;  // a status/version frame: nothing may follow it
   Error err = Error::None;
   for (;;) {
@@ -108,7 +109,8 @@ Error Parser::parse(uint8_t n, bool* open, uint8_t* n_frames) {
       c = *p++;
       uint8_t d = static_cast<uint8_t>(c - '0');
       if (d <= 9) {
-        // <id,angle[.d],speed
+        // <id,angle[.d],speed: each field's digits unrolled, accumulated in 8 bits while they fit, so
+        // that a digit is a load, a compare and a MUL rather than a 16-bit shift-and-add in a counted loop
         uint8_t id = d;
         d = static_cast<uint8_t>(*p - '0');
         if (d <= 9) {
@@ -120,15 +122,23 @@ Error Parser::parse(uint8_t n, bool* open, uint8_t* n_frames) {
           err = Error::Id;
           goto done;
         }
-        uint16_t v = 0;
-        uint8_t k = 0;
-        while ((d = static_cast<uint8_t>(*p - '0')) <= 9 && k < 3) {
-          v = static_cast<uint16_t>(v * 10u + d);
-          ++p;
-          ++k;
-        }
+        // angle: 1 to 3 digits, then ".d," or ","
+        d = static_cast<uint8_t>(*p++ - '0');
+        if (d > 9) goto syntax;
+        uint16_t v = d;
         c = *p++;
-        if (k == 0) goto syntax;
+        d = static_cast<uint8_t>(c - '0');
+        if (d <= 9) {
+          uint8_t v8 = static_cast<uint8_t>(static_cast<uint8_t>(v) * 10u + d);  // <= 99
+          c = *p++;
+          d = static_cast<uint8_t>(c - '0');
+          if (d <= 9) {
+            v = static_cast<uint16_t>(static_cast<uint16_t>(v8 * 10u) + d);  // <= 999
+            c = *p++;
+          } else {
+            v = v8;
+          }
+        }
         if (c == '.') {
           d = static_cast<uint8_t>(*p++ - '0');
           if (d > 9) goto syntax;
@@ -144,15 +154,29 @@ Error Parser::parse(uint8_t n, bool* open, uint8_t* n_frames) {
           goto done;
         }
         f.value = v;
-        v = 0;
-        k = 0;
-        while ((d = static_cast<uint8_t>(*p - '0')) <= 9 && k < 4) {
-          v = static_cast<uint16_t>(v * 10u + d);
-          ++p;
-          ++k;
-        }
+        // speed: 1 to 4 digits, then '*' or '>'
+        d = static_cast<uint8_t>(*p++ - '0');
+        if (d > 9) goto syntax;
+        v = d;
         c = *p++;
-        if ((c != '*' && c != '>') || k == 0) goto syntax;
+        d = static_cast<uint8_t>(c - '0');
+        if (d <= 9) {
+          uint8_t v8 = static_cast<uint8_t>(static_cast<uint8_t>(v) * 10u + d);  // <= 99
+          c = *p++;
+          d = static_cast<uint8_t>(c - '0');
+          if (d <= 9) {
+            v = static_cast<uint16_t>(static_cast<uint16_t>(v8 * 10u) + d);  // <= 999
+            c = *p++;
+            d = static_cast<uint8_t>(c - '0');
+            if (d <= 9) {
+              v = static_cast<uint16_t>(v * 10u + d);  // <= 9999
+              c = *p++;
+            }
+          } else {
+            v = v8;
+          }
+        }
+        if (c != '*' && c != '>') goto syntax;
         if (v > kMaxSpeed) {
           err = Error::Range;
           goto done;
@@ -219,7 +243,8 @@ Error Parser::parse(uint8_t n, bool* open, uint8_t* n_frames) {
           goto done;
         }
       }
-      frames_[count++] = f;
+      *out++ = f;
+      ++count;
     } else if (c == ' ' || c == '\t') {
       continue;
     } else if (c == '\r') {

@@ -166,6 +166,27 @@ TEST(Limits, HardLimitsClampTargetsAndPulses) {
   EXPECT_EQ(rl.pulse_ticks(rl.hi_mdeg()), 1400);
 }
 
+TEST(Limits, ClampTenthsEqualsClampMdegOfTheTenthsForEveryTenthAndLimit) {
+  // The 16-bit clamp the controller applies a move with, against the millidegree one, for every tenth on
+  // a grid of maps (forward, reversed, narrow, flat) and hard limits that config.h admits, ~1.5e7 cases.
+  uint32_t checked = 0;
+  const uint16_t ends[][2] = {{500, 2500}, {2500, 500}, {1000, 2000}, {2400, 600}, {1500, 1500}, {900, 3300},
+                              {5000, 2500}, {0, 2500}, {1234, 1237}, {3100, 4000}};
+  for (const auto& e : ends) {
+    for (uint16_t lo = 200; lo <= 2500; lo = static_cast<uint16_t>(lo + 37)) {
+      for (uint16_t hi = lo; hi <= 2500; hi = static_cast<uint16_t>(hi + 41)) {
+        ChannelLimits l(ChannelConfig{1, 'D', 2, e[0], e[1], lo, hi, 900});
+        for (uint16_t t = 0; t <= 1800; ++t) {
+          ASSERT_EQ(l.clamp_tenths(t), l.clamp_mdeg(t * 100u))
+              << e[0] << ".." << e[1] << " us, limits " << lo << ".." << hi << ", tenths " << t;
+          ++checked;
+        }
+      }
+    }
+  }
+  EXPECT_GT(checked, 1000000u);
+}
+
 TEST(Ramp, NinetyDegreesAtNinetyPerSecondIsFiftyFrames) {
   Ramp r;
   r.base = r.next = 0;
