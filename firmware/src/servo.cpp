@@ -166,11 +166,17 @@ void publish(const uint16_t* ticks, uint8_t attached_mask, uint16_t gap_ticks) {
 
   // Each channel rises as the one before it falls, unless that is within kMinPeriodTicks of its rise in
   // the previous frame (g ticks before this one): then it alone waits, in a gap of its own, so that a
-  // frame started early for a line waits for no channel but the one that must.
+  // frame started early for a line waits for no channel but the one that must. One pass writes the rises
+  // and the events' times; which port each event stores to depends only on the attached and the delayed
+  // channels, so the ports are written (second pass) only when those differ from what this schedule was
+  // last built for (rarely: the common case changes only the times).
   uint16_t at = 0;
   bool slot_b = false;
   uint8_t slot_b_mask = 0;
   uint8_t delayed = 0;
+  uint8_t e = 0;
+  Event* ev = back->ev;
+  ev[0].at = 0;
   uint8_t bits = attached_mask;
   uint8_t m = 1;  // 1 << ch
   for (uint8_t ch = 0; ch < config::kChannels;
@@ -180,58 +186,50 @@ void publish(const uint16_t* ticks, uint8_t attached_mask, uint16_t gap_ticks) {
       continue;
     }
     uint16_t r = at;
-    if (prev->rise[ch] != kNoRise) {
+    const uint16_t before = prev->rise[ch];
+    if (before != kNoRise) {
       // g + r - prev_rise >= min_period, one tick more when the rise moves from the second store slot to
       // the first (6 cycles sooner)
-      const int32_t need = static_cast<int32_t>(prev->rise[ch]) + kMinPeriodTicks - g +
+      const int32_t need = static_cast<int32_t>(before) + kMinPeriodTicks - g +
                            ((prev->slot_b & m) && !slot_b ? 1 : 0);
       if (need > static_cast<int32_t>(r)) {
         // an edge of its own, far enough after the fall before it for the ISR to wake for both
         r = need > static_cast<int32_t>(at + kSplitTicks) ? static_cast<uint16_t>(need)
                                                            : static_cast<uint16_t>(at + kSplitTicks);
         delayed = static_cast<uint8_t>(delayed | m);
+        ev[++e].at = r;  // its rise is an event of its own
       }
     }
     back->rise[ch] = r;
     if (slot_b) slot_b_mask = static_cast<uint8_t>(slot_b_mask | m);
     at = static_cast<uint16_t>(r + ticks[ch]);
+    ev[++e].at = at;  // its fall
     slot_b = !slot_b;
   }
 
-  // Which port each event stores to depends only on the attached and the delayed channels: when they are
-  // the ones this schedule was last built for, only the times change (the common case).
-  const bool same = back->built && back->mask == attached_mask && back->delayed == delayed;
-  uint8_t e = 0;
-  back->ev[0].at = 0;
-  if (!same) {
-    set_none(back->ev[0], false);
-    set_none(back->ev[0], true);
-  }
-  slot_b = false;
-  bits = attached_mask;
-  m = 1;
-  for (uint8_t ch = 0; ch < config::kChannels;
-       ++ch, bits = static_cast<uint8_t>(bits >> 1), m = static_cast<uint8_t>(m << 1)) {
-    if (!(bits & 1u)) continue;
-    const uint16_t r = back->rise[ch];
-    if (delayed & m) {
-      ++e;  // its rise is an event of its own
-      back->ev[e].at = r;
-      if (!same) {
-        set_none(back->ev[e], false);
-        set_none(back->ev[e], true);
+  if (!(back->built && back->mask == attached_mask && back->delayed == delayed)) {
+    // the event where each pulse rises (the frame start, the previous pulse's fall, or its own) and falls
+    set_none(ev[0], false);
+    set_none(ev[0], true);
+    uint8_t k = 0;
+    slot_b = false;
+    bits = attached_mask;
+    m = 1;
+    for (uint8_t ch = 0; ch < config::kChannels;
+         ++ch, bits = static_cast<uint8_t>(bits >> 1), m = static_cast<uint8_t>(m << 1)) {
+      if (!(bits & 1u)) continue;
+      if (delayed & m) {
+        ++k;
+        set_none(ev[k], false);
+        set_none(ev[k], true);
       }
+      set_edge(ev[k], slot_b, ch, true);
+      ++k;
+      set_none(ev[k], false);
+      set_none(ev[k], true);
+      set_edge(ev[k], slot_b, ch, false);  // falls in the same store slot it rose in
+      slot_b = !slot_b;
     }
-    // the event where this pulse rises: the frame start, the previous pulse's fall, or its own
-    if (!same) set_edge(back->ev[e], slot_b, ch, true);
-    ++e;
-    back->ev[e].at = static_cast<uint16_t>(r + ticks[ch]);
-    if (!same) {
-      set_none(back->ev[e], false);
-      set_none(back->ev[e], true);
-      set_edge(back->ev[e], slot_b, ch, false);  // falls in the same store slot it rose in
-    }
-    slot_b = !slot_b;
   }
   back->n = static_cast<uint8_t>(e + 1);
   uint16_t len = kFrameTicks;
