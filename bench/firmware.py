@@ -1,8 +1,9 @@
 """Firmware figures, measured on the real images in simavr, before (the firmware as it was at a git ref,
 built here from that ref's firmware/ in a temporary directory) and after (this tree) side by side in one
 run: parse+apply cost of one 8-servo batch line, latency from the first byte of a line to the first
-pulse with the new width (at 115200 and, for this tree, at 1 Mbaud), whether the main loop keeps up with
-a continuous stream of lines at 500 kbaud and 1 Mbaud, flash/RAM use, fuzz executions.
+pulse with the new width (at 115200 and, for this tree, at 1 Mbaud, also built for digital servos),
+whether the main loop keeps up with a continuous stream of lines at 500 kbaud and 1 Mbaud, flash/RAM use,
+fuzz executions.
 
     .venv/bin/python bench/firmware.py [--before REF] [--trials 20] [--fuzz-runs 500000] [--json out.json]
                                        [--results docs/results.md]
@@ -46,6 +47,8 @@ CYCLES_PER_US = avr.CPU_HZ // 1_000_000
 DEFAULT_BEFORE = "a55368e"
 FAST_ELF = avr.BUILD_DIR / "telearm-fw-1m.elf"
 MID_ELF = avr.BUILD_DIR / "telearm-fw-500k.elf"
+#: 1 Mbaud with config.h kMinPeriodUs = 5 ms (digital servos): byte to pulse without the analog 15 ms floor.
+DIGITAL_ELF = avr.BUILD_DIR / "telearm-fw-1m-digital.elf"
 
 
 @contextmanager
@@ -267,7 +270,8 @@ def main() -> int:
     if not ok:
         print(f"skipped: {why}")
         return 0
-    avr.build(("build/telearm-fw.elf", f"build/{FAST_ELF.name}", f"build/{MID_ELF.name}", "build/telearm-sim"))
+    avr.build(("build/telearm-fw.elf", f"build/{FAST_ELF.name}", f"build/{MID_ELF.name}",
+               f"build/{DIGITAL_ELF.name}", "build/telearm-sim"))
     with before_elf(args.before) as old_elf:
         before = {"ref": args.before, "size": sizes(old_elf), "sim": measure_sim(old_elf, 115200, args.trials),
                   "stream_115200": measure_stream(old_elf, 115200, args.stream_lines)}
@@ -275,6 +279,7 @@ def main() -> int:
         "size": sizes(avr.DEFAULT_ELF),
         "sim": measure_sim(avr.DEFAULT_ELF, 115200, args.trials),
         "sim_1m": measure_sim(FAST_ELF, 1_000_000, args.trials),
+        "sim_1m_digital": measure_sim(DIGITAL_ELF, 1_000_000, args.trials),
         "stream_115200": measure_stream(avr.DEFAULT_ELF, 115200, args.stream_lines),
         "stream_500k": measure_stream(MID_ELF, 500_000, args.stream_lines),
         "stream_1m": measure_stream(FAST_ELF, 1_000_000, args.stream_lines),
@@ -291,38 +296,41 @@ def main() -> int:
         return (f"{st['ok']}/{st['lines']} OK, busy {st['busy_cycles_per_byte']:.0f} cyc/byte "
                 f"(real byte {st['real_byte_cycles']:.0f})")
 
-    b, a, a1 = before["sim"], after["sim"], after["sim_1m"]
-    assert isinstance(b, dict) and isinstance(a, dict) and isinstance(a1, dict)
+    b, a, a1, ad = before["sim"], after["sim"], after["sim_1m"], after["sim_1m_digital"]
+    assert isinstance(b, dict) and isinstance(a, dict) and isinstance(a1, dict) and isinstance(ad, dict)
     bs, as_ = before["size"], after["size"]
     assert isinstance(bs, dict) and isinstance(as_, dict)
     fz = after["fuzz"]
     assert isinstance(fz, dict)
-    def three(key: str, fmt: str, scale: float = 1.0) -> tuple[str, str, str]:
-        return mmm(b[key], fmt, scale), mmm(a[key], fmt, scale), mmm(a1[key], fmt, scale)
+    def four(key: str, fmt: str, scale: float = 1.0) -> tuple[str, str, str, str]:
+        return mmm(b[key], fmt, scale), mmm(a[key], fmt, scale), mmm(a1[key], fmt, scale), mmm(ad[key], fmt, scale)
 
     rows = [
-        ("parse+apply one 8-servo line, cycles (min/median/max)", *three("parse_apply_cycles", ".0f")),
-        ("  as share of the 20 ms frame, %", *three("parse_apply_share_of_frame", ".2f", 100)),
-        ("  of which the LF and the frame rebuild, cycles", *three("lf_apply_cycles", ".0f")),
-        ("first byte in UART -> first new pulse, simulated ms", *three("e2e_sim_ms", ".1f")),
-        ("host write -> first new pulse, wall ms", *three("e2e_wall_ms", ".1f")),
+        ("parse+apply one 8-servo line, cycles (min/median/max)", *four("parse_apply_cycles", ".0f")),
+        ("  as share of the 20 ms frame, %", *four("parse_apply_share_of_frame", ".2f", 100)),
+        ("  of which the LF and the frame rebuild, cycles", *four("lf_apply_cycles", ".0f")),
+        ("first byte in UART -> first new pulse, simulated ms", *four("e2e_sim_ms", ".1f")),
+        ("host write -> first new pulse, wall ms", *four("e2e_wall_ms", ".1f")),
         (f"{args.stream_lines} lines back to back", stream_cell(before["stream_115200"]),
-         stream_cell(after["stream_115200"]), stream_cell(after["stream_1m"])),
-        ("  ... at 500 kbaud", "-", stream_cell(after["stream_500k"]), "-"),
-        ("flash (.text + .data), bytes of 32768", str(bs["flash_bytes"]), str(as_["flash_bytes"]), "same image"),
+         stream_cell(after["stream_115200"]), stream_cell(after["stream_1m"]), "-"),
+        ("  ... at 500 kbaud", "-", stream_cell(after["stream_500k"]), "-", "-"),
+        ("flash (.text + .data), bytes of 32768", str(bs["flash_bytes"]), str(as_["flash_bytes"]), "same image",
+         "-"),
         ("RAM static (.data + .bss), bytes of 2048", str(bs["ram_static_bytes"]), str(as_["ram_static_bytes"]),
-         "same image"),
-        ("fuzz executions without a crash", "-", f"{fz['executed']}" + ("" if fz["ok"] else " (FAILED)"), "-"),
+         "same image", "-"),
+        ("fuzz executions without a crash", "-", f"{fz['executed']}" + ("" if fz["ok"] else " (FAILED)"), "-",
+         "-"),
     ]
-    head = ("figure", f"before ({args.before}, 115200)", "after (115200)", "after (1 Mbaud build)")
-    widths = [max(len(r[i]) for r in [*rows, head]) for i in range(4)]
+    head = ("figure", f"before ({args.before}, 115200)", "after (115200)", "after (1 Mbaud build)",
+            "after (1 Mbaud, 5 ms min period: digital servos)")
+    widths = [max(len(r[i]) for r in [*rows, head]) for i in range(len(head))]
     print(f"telearm-fw before/after ({args.trials} trials, line of {a['line_bytes']} bytes)")
     for r in [head, *rows]:
         print("  " + "  ".join(f"{c:<{w}}" for c, w in zip(r, widths, strict=True)))
     if args.json:
         args.json.write_text(json.dumps(res, indent=2) + "\n")
     if args.results:
-        table = "\n".join(["| " + " | ".join(head) + " |", "|---|---|---|---|"] +
+        table = "\n".join(["| " + " | ".join(head) + " |", "|" + "---|" * len(head)] +
                           ["| " + " | ".join(r) + " |" for r in rows])
         shown = args.results.resolve()
         shown = shown.relative_to(ROOT) if shown.is_relative_to(ROOT) else shown  # bench/results.py: absolute

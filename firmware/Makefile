@@ -68,6 +68,8 @@ $(eval $(call fw_variant,telearm-fw-hang,-DTELEARM_TEST_HANG=1))
 # The same firmware at 1 Mbaud and 500 kbaud (config.h TELEARM_BAUD): simavr stream tests, bench/firmware.py.
 $(eval $(call fw_variant,telearm-fw-1m,-DTELEARM_BAUD=1000000UL))
 $(eval $(call fw_variant,telearm-fw-500k,-DTELEARM_BAUD=500000UL))
+# 1 Mbaud for digital servos (config.h kMinPeriodUs 5 ms): bench/firmware.py's byte-to-pulse column for them.
+$(eval $(call fw_variant,telearm-fw-1m-digital,-DTELEARM_BAUD=1000000UL -DTELEARM_MIN_PERIOD_US=5000))
 
 $(BUILD)/telearm-fw.hex: $(BUILD)/telearm-fw.elf
 	$(AVROBJCOPY) -O ihex -R .eeprom $< $@
