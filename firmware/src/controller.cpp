@@ -26,10 +26,10 @@ Controller::Controller(WriteFn write, void* ctx)
   for (uint8_t i = 0; i < config::kChannels; ++i) {
     const config::ChannelConfig& c = config::kChannelTable[i];
     ids_[i] = c.id;
-    limits_[i] = ChannelLimits(c);
-    uint32_t rest = limits_[i].clamp_mdeg(static_cast<uint32_t>(c.rest_tenths) * 100u);
-    ramp_[i].base = ramp_[i].next = ramp_[i].target = rest;
-    ramp_[i].speed = 0;
+    ch_[i].limits = ChannelLimits(c);
+    uint32_t rest = ch_[i].limits.clamp_mdeg(static_cast<uint32_t>(c.rest_tenths) * 100u);
+    ch_[i].ramp.base = ch_[i].ramp.next = ch_[i].ramp.target = rest;
+    ch_[i].ramp.speed = 0;
   }
   watchdog_.set(config::kDefaultWatchdogMs, 0);
 }
@@ -69,8 +69,9 @@ void Controller::apply(uint32_t now_ms) {
     const FrameKind kind = fr.kind;
     if (kind == FrameKind::Move) {  // nearly every frame: first, without the switch
       const uint8_t ch = fr.channel;
-      Ramp& r = ramp_[ch];
-      r.target = limits_[ch].clamp_tenths(fr.value);
+      Channel& c = ch_[ch];
+      Ramp& r = c.ramp;
+      r.target = c.limits.clamp_tenths(fr.value);
       r.speed = fr.speed;
       attached = static_cast<uint8_t>(attached | kBit[ch]);
       moved = true;
@@ -103,16 +104,16 @@ void Controller::timeout_action() {
   if (config::kTimeoutAction == config::TimeoutAction::Detach) {
     attached_ = 0;
   } else {
-    for (uint8_t i = 0; i < config::kChannels; ++i) ramp_[i].hold();
+    for (uint8_t i = 0; i < config::kChannels; ++i) ch_[i].ramp.hold();
   }
 }
 
 void Controller::advance() {
   for (uint8_t i = 0; i < config::kChannels; ++i) {
     if (attached(i)) {
-      ramp_[i].advance();
+      ch_[i].ramp.advance();
     } else {
-      ramp_[i].base = ramp_[i].next;  // a limp servo does not follow its ramp
+      ch_[i].ramp.base = ch_[i].ramp.next;  // a limp servo does not follow its ramp
     }
   }
 }
@@ -120,9 +121,9 @@ void Controller::advance() {
 void Controller::recompute(uint8_t ms) {
   for (uint8_t i = 0; i < config::kChannels; ++i) {
     if (attached(i)) {
-      ramp_[i].recompute(ms);
+      ch_[i].ramp.recompute(ms);
     } else {
-      ramp_[i].next = ramp_[i].base;
+      ch_[i].ramp.next = ch_[i].ramp.base;
     }
   }
 }
@@ -130,10 +131,11 @@ void Controller::recompute(uint8_t ms) {
 void Controller::recompute(uint8_t ms, uint16_t* ticks) {
   uint8_t bits = attached_;
   for (uint8_t i = 0; i < config::kChannels; ++i, bits = static_cast<uint8_t>(bits >> 1)) {
-    Ramp& r = ramp_[i];
+    Channel& c = ch_[i];
+    Ramp& r = c.ramp;
     if (bits & 1u) {
       r.recompute(ms);
-      ticks[i] = limits_[i].pulse_ticks(r.next);
+      ticks[i] = c.limits.pulse_ticks(r.next);
     } else {
       r.next = r.base;
       ticks[i] = 0;
@@ -144,7 +146,7 @@ void Controller::recompute(uint8_t ms, uint16_t* ticks) {
 void Controller::next_pulses(uint16_t* ticks) const {
   uint8_t bits = attached_;
   for (uint8_t i = 0; i < config::kChannels; ++i, bits = static_cast<uint8_t>(bits >> 1))
-    ticks[i] = (bits & 1u) ? limits_[i].pulse_ticks(ramp_[i].next) : 0;
+    ticks[i] = (bits & 1u) ? ch_[i].limits.pulse_ticks(ch_[i].ramp.next) : 0;
 }
 
 void Controller::reply_ok(uint8_t n) {
@@ -186,9 +188,9 @@ void Controller::reply_pos() {
     buf[k++] = ' ';
     k = static_cast<uint8_t>(k + format_uint(buf + k, ids_[i]));
     buf[k++] = ':';
-    k = static_cast<uint8_t>(k + format_tenths(buf + k, tenths(ramp_[i].base)));
+    k = static_cast<uint8_t>(k + format_tenths(buf + k, tenths(ch_[i].ramp.base)));
     buf[k++] = ':';
-    k = static_cast<uint8_t>(k + format_tenths(buf + k, tenths(ramp_[i].target)));
+    k = static_cast<uint8_t>(k + format_tenths(buf + k, tenths(ch_[i].ramp.target)));
     buf[k++] = ':';
     buf[k++] = attached(i) ? 'A' : 'D';
   }

@@ -44,13 +44,13 @@ class Controller {
   // Some attached channel's next position depends on how long the next frame is (a ramp on its way).
   bool ramping() const {
     for (uint8_t i = 0; i < config::kChannels; ++i)
-      if (attached(i) && ramp_[i].speed != 0 && ramp_[i].base != ramp_[i].target) return true;
+      if (attached(i) && ch_[i].ramp.speed != 0 && ch_[i].ramp.base != ch_[i].ramp.target) return true;
     return false;
   }
   // Pulse width of the next frame in 0.5 us ticks.
-  uint16_t next_pulse_ticks(uint8_t ch) const { return limits_[ch].pulse_ticks(ramp_[ch].next); }
-  const Ramp& ramp(uint8_t ch) const { return ramp_[ch]; }
-  const ChannelLimits& limits(uint8_t ch) const { return limits_[ch]; }
+  uint16_t next_pulse_ticks(uint8_t ch) const { return ch_[ch].limits.pulse_ticks(ch_[ch].ramp.next); }
+  const Ramp& ramp(uint8_t ch) const { return ch_[ch].ramp; }
+  const ChannelLimits& limits(uint8_t ch) const { return ch_[ch].limits; }
   uint8_t id(uint8_t ch) const { return ids_[ch]; }
   const CommandWatchdog& watchdog() const { return watchdog_; }
   const Parser& parser() const { return parser_; }
@@ -68,8 +68,12 @@ class Controller {
   void* ctx_;
   uint8_t ids_[config::kChannels];
   Parser parser_;
-  Ramp ramp_[config::kChannels];
-  ChannelLimits limits_[config::kChannels];
+  // A channel's ramp and limits side by side: a line's move and the frame rebuild index one array, not two.
+  struct Channel {
+    Ramp ramp;
+    ChannelLimits limits;
+  };
+  Channel ch_[config::kChannels];
   uint8_t attached_ = 0;  // bit per channel
   CommandWatchdog watchdog_;
 };
