@@ -189,15 +189,20 @@ void publish(const uint16_t* ticks, uint8_t attached_mask, uint16_t gap_ticks) {
     const uint16_t before = prev->rise[ch];
     if (before != kNoRise) {
       // g + r - prev_rise >= min_period, one tick more when the rise moves from the second store slot to
-      // the first (6 cycles sooner)
-      const int32_t need = static_cast<int32_t>(before) + kMinPeriodTicks - g +
-                           ((prev->slot_b & m) && !slot_b ? 1 : 0);
-      if (need > static_cast<int32_t>(r)) {
-        // an edge of its own, far enough after the fall before it for the ISR to wake for both
-        r = need > static_cast<int32_t>(at + kSplitTicks) ? static_cast<uint16_t>(need)
-                                                           : static_cast<uint16_t>(at + kSplitTicks);
-        delayed = static_cast<uint8_t>(delayed | m);
-        ev[++e].at = r;  // its rise is an event of its own
+      // the first (6 cycles sooner). In 16 bits: the previous rise is before the previous frame's end and
+      // so before g, and `since` (its distance to this frame's start) is positive; the rise must come
+      // `need` = min_period (+1) - since after the start, when that is positive.
+      const uint16_t since = static_cast<uint16_t>(g - before);
+      const uint16_t period = static_cast<uint16_t>(kMinPeriodTicks + ((prev->slot_b & m) && !slot_b ? 1u : 0u));
+      if (since < period) {
+        const uint16_t need = static_cast<uint16_t>(period - since);
+        if (need > r) {
+          // an edge of its own, far enough after the fall before it for the ISR to wake for both
+          const uint16_t split = static_cast<uint16_t>(at + kSplitTicks);
+          r = need > split ? need : split;
+          delayed = static_cast<uint8_t>(delayed | m);
+          ev[++e].at = r;  // its rise is an event of its own
+        }
       }
     }
     back->rise[ch] = r;
