@@ -86,6 +86,12 @@ $(BUILD)/telearm-sim: sim/telearm_sim.c Makefile
 	$(HOSTCC) -O2 -Wall -Wextra -std=gnu11 $(shell pkg-config --cflags simavr) $< -o $@ \
 	  $(shell pkg-config --libs simavr) -lelf -lutil -lpthread
 
+# cycles per program address while the busy pin is high (bench/firmware_profile.py reads it)
+$(BUILD)/telearm-profile: sim/telearm_profile.c Makefile
+	@mkdir -p $(BUILD)
+	$(HOSTCC) -O2 -Wall -Wextra -std=gnu11 $(shell pkg-config --cflags simavr) $< -o $@ \
+	  $(shell pkg-config --libs simavr) -lelf -lpthread
+
 sim: $(BUILD)/telearm-sim
 
 # ---- host unit tests ---------------------------------------------------------------------------
