@@ -114,9 +114,12 @@ def test_a_killed_host_leaves_the_firmware_to_stop_the_servos(built: None, elf: 
                 if elf == "detach":
                     assert edges == [], f"channel {c.id} still pulsing after the watchdog"
                 else:
-                    pulses = after.pulses(c.port, c.bit, fired + FRAME_CYCLES)
-                    widths = {round(w / CYCLES_PER_US) for _, w in pulses}
-                    assert len(widths) == 1, f"channel {c.id} moved after the watchdog: {widths}"
+                    # held: the same pulse every frame, within the few cycles an edge may land after its tick
+                    # (a width of x.5 us, e.g. 69.0 deg, would round to two whole us from that jitter alone)
+                    widths = [w for _, w in after.pulses(c.port, c.bit, fired + FRAME_CYCLES)]
+                    assert widths and max(widths) - min(widths) < CYCLES_PER_US, (
+                        f"channel {c.id} moved after the watchdog: {sorted(set(widths))} cycles"
+                    )
             port.write(encode_status())
             reply = port.readline().decode().split()
             states = {entry.split(":")[3] for entry in reply[1:]}
