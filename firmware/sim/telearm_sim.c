@@ -3,6 +3,7 @@
  * as a pseudo-terminal and logs every pin change with its cycle count.
  *
  *   telearm-sim --elf build/telearm-fw.elf --log pins.log [--no-throttle] [--freq HZ] [--mcu NAME]
+ *               [--baud N] [--irq-off-over CYCLES]
  *
  * stdout, first line: the pty path (e.g. /dev/pts/7); nothing else is written to stdout.
  * The log (one event a line, flushed every millisecond of simulated time):
@@ -12,6 +13,11 @@
  *   <cycle> <monotonic_ns> H                        heartbeat, every 10 ms of simulated time
  *   <cycle> <monotonic_ns> X                        the MCU reset (e.g. by its watchdog); the pins
  *                                                   driven high are logged low at this cycle
+ *   <cycle> <monotonic_ns> I <pc, hex> <cycles>     only with --irq-off-over: interrupts were off for
+ *                                                   more than CYCLES, ending at <cycle>; <pc> is where
+ *                                                   that began: an interrupt vector's address (byte
+ *                                                   address, 4 bytes a vector) or the instruction
+ *                                                   that cleared the I flag (cli, an SREG restore)
  * monotonic_ns is CLOCK_MONOTONIC, the clock Python's time.monotonic_ns() reads.
  *
  * Bytes from the host are fed to the UART at the wire rate (10 bits a byte at --baud, default 115200:
@@ -70,6 +76,26 @@ static uint64_t mono_ns(void) {
   return (uint64_t)ts.tv_sec * 1000000000ull + (uint64_t)ts.tv_nsec;
 }
 
+/* --irq-off-over: how long the I flag stays clear, and where each such stretch began. An ISR that
+   delays another one's deadline shows here, cycle-exact, whatever the phase it happened at. */
+static uint64_t g_irq_off_over;
+static int g_i_was = 0;
+static uint64_t g_off_since;
+static uint32_t g_off_pc;
+
+static void irq_track(uint32_t pc_before) {
+  const int i_now = g_avr->sreg[S_I] != 0;
+  if (g_i_was && !i_now) {
+    g_off_since = g_avr->cycle;
+    /* simavr enters an interrupt by setting the PC to its vector (vector table: 4 bytes an entry) */
+    g_off_pc = g_avr->pc < 26u * 4u && (g_avr->pc & 3u) == 0 ? g_avr->pc : pc_before;
+  } else if (!g_i_was && i_now && g_avr->cycle - g_off_since > g_irq_off_over) {
+    fprintf(g_log, "%llu %llu I %x %llu\n", (unsigned long long)g_avr->cycle, (unsigned long long)mono_ns(),
+            g_off_pc, (unsigned long long)(g_avr->cycle - g_off_since));
+  }
+  g_i_was = i_now;
+}
+
 static void on_signal(int sig) {
   (void)sig;
   g_stop = 1;
@@ -105,7 +131,9 @@ static void uart_out(struct avr_irq_t *irq, uint32_t value, void *param) {
 }
 
 static void usage(void) {
-  fprintf(stderr, "usage: telearm-sim --elf FILE --log FILE [--no-throttle] [--freq HZ] [--mcu NAME] [--baud N]\n");
+  fprintf(stderr,
+          "usage: telearm-sim --elf FILE --log FILE [--no-throttle] [--freq HZ] [--mcu NAME] [--baud N]"
+          " [--irq-off-over CYCLES]\n");
   exit(2);
 }
 
@@ -116,7 +144,7 @@ int main(int argc, char **argv) {
   static const struct option opts[] = {{"elf", required_argument, 0, 'e'},  {"log", required_argument, 0, 'l'},
                                        {"mcu", required_argument, 0, 'm'},  {"freq", required_argument, 0, 'f'},
                                        {"baud", required_argument, 0, 'b'}, {"no-throttle", no_argument, 0, 'n'},
-                                       {0, 0, 0, 0}};
+                                       {"irq-off-over", required_argument, 0, 'i'}, {0, 0, 0, 0}};
   int c;
   while ((c = getopt_long(argc, argv, "", opts, NULL)) != -1) {
     switch (c) {
@@ -126,6 +154,7 @@ int main(int argc, char **argv) {
       case 'f': freq = strtoul(optarg, NULL, 10); break;
       case 'b': baud = strtoul(optarg, NULL, 10); break;
       case 'n': throttle = 0; break;
+      case 'i': g_irq_off_over = strtoull(optarg, NULL, 10); break;
       default: usage();
     }
   }
@@ -219,7 +248,9 @@ int main(int argc, char **argv) {
   const uint64_t t0 = mono_ns();
   int state = cpu_Running;
   while (!g_stop) {
+    const uint32_t pc_before = g_avr->pc;
     state = avr_run(g_avr);
+    if (g_irq_off_over) irq_track(pc_before);
     if (state == cpu_Done || state == cpu_Crashed) break;
     const uint64_t cyc = g_avr->cycle;
     /* hold host bytes until the firmware has enabled its receiver (UCSR0B.RXEN0, data address 0xC1):

@@ -10,6 +10,18 @@ namespace servo {
 namespace {
 
 constexpr uint16_t kLeadTicks = 32;   // wake 16 us before an edge
+// What the lead buys, in cycles (16 a us). The ISR spins on the compare flag only if it reads TCNT1 at
+// least 2 ticks (16 cycles) before the edge, and it reads it at most 153 cycles after its vector (the
+// frame-start event, which also takes the published frame; measured in simavr, about 126 for the
+// others). Before the vector: 4 cycles of its own interrupt response, and after whatever had interrupts
+// off, one more instruction (up to 4 cycles) and, for an ISR, that ISR's own 4-cycle response. So when
+// no other code keeps interrupts off for more than kMaxBlockCycles, every edge is written by the spin,
+// 3..6 cycles after its tick's compare flag (the spin samples the flag every 2 or 3 cycles): a pulse
+// width is its ticks to within 3 cycles (0.19 us), whatever a UART byte or reply was doing. The longest
+// stretches measured in simavr (tests/firmware/test_fw_edge_jitter.py): USART RX ISR 59, UDRE ISR 55,
+// start_early() 61, retract() 35.
+constexpr uint16_t kMaxBlockCycles = kLeadTicks * 8u - 16u - 153u - 4u - 4u - 4u;  // 75
+static_assert(kMaxBlockCycles == 75, "docs and tests quote 75 cycles");
 constexpr uint16_t kTailTicks = 100;  // at least 50 us between the last fall and the next frame
 constexpr uint16_t kSplitTicks = 32;  // a delayed rise comes at least 16 us after the fall before it
 
@@ -286,25 +298,49 @@ uint8_t early_ms() {
 }
 
 uint8_t start_early(uint8_t ms) {
-  uint8_t planned_ms = kFrameMs;
-  ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
-    planned_ms = gap_ms(gap);
-    if (!ready || ms >= planned_ms) break;  // taken already, or nothing sooner to plan
-    const Schedule* back = active == &sched[0] ? &sched[1] : &sched[0];
+  // The ms arithmetic (counting loops, up to ~250 cycles) runs with interrupts on: only the reads it
+  // starts from and the final check-and-store are atomic, so this never holds off the servo ISR for
+  // longer than kMaxBlockCycles allows. The ISR changes `gap` only at a frame start (when it takes the
+  // published frame: `ready` false) and at the frame's last event; a changed `gap` starts over.
+  for (;;) {
+    uint16_t planned;
+    bool published;
+    const Schedule* on;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+      planned = gap;
+      published = ready;
+      on = active;
+    }
+    const uint8_t planned_ms = gap_ms(planned);
+    if (!published || ms >= planned_ms) return planned_ms;  // taken already, or nothing sooner to plan
+    // the published schedule; it stays put while `ready` (the ISR swaps `active` only when it takes it)
+    const Schedule* back = on == &sched[0] ? &sched[1] : &sched[0];
     uint16_t g = static_cast<uint16_t>(ms * kTicksPerMs);
     if (g < back->min_after) g = static_cast<uint16_t>(ceil_ms(back->min_after) * kTicksPerMs);
-    const uint16_t elapsed = static_cast<uint16_t>(TCNT1 - frame_start);
-    if (g >= gap || static_cast<uint32_t>(elapsed) + kLeadTicks + 32u >= g) break;  // keep the plan
-    gap = g;
-    planned_ms = gap_ms(g);
-    if (idx == 0) {
-      // the ISR has already set up the wait for the planned start: move it
-      next_at = static_cast<uint16_t>(frame_start + g);
-      OCR1A = static_cast<uint16_t>(next_at - kLeadTicks);
-      TIFR1 = _BV(OCF1A);
+    bool moved = false, again = false;
+    ATOMIC_BLOCK(ATOMIC_RESTORESTATE) {
+      if (gap != planned) {
+        again = true;
+        break;
+      }
+      if (!ready) break;  // taken meanwhile: the plan stands
+      const uint16_t start = frame_start;
+      const uint16_t elapsed = static_cast<uint16_t>(TCNT1 - start);
+      constexpr uint16_t kAhead = kLeadTicks + 32u;  // the least time left before the new start
+      if (g >= planned || g <= kAhead || elapsed >= static_cast<uint16_t>(g - kAhead)) break;  // keep the plan
+      gap = g;
+      moved = true;
+      if (idx == 0) {
+        // the ISR has already set up the wait for the planned start: move it
+        const uint16_t at = static_cast<uint16_t>(start + g);
+        next_at = at;
+        OCR1A = static_cast<uint16_t>(at - kLeadTicks);
+        TIFR1 = _BV(OCF1A);
+      }
     }
+    if (again) continue;
+    return moved ? gap_ms(g) : planned_ms;
   }
-  return planned_ms;
 }
 
 uint32_t now_ticks() {

@@ -81,6 +81,17 @@ class UartEvent:
     byte: int
 
 
+@dataclass(frozen=True)
+class IrqOff:
+    """Interrupts were off for `cycles`, ending at `cycle` (``--irq-off-over``): `pc` is where that began,
+    an interrupt vector's byte address (4 bytes a vector, 0 the reset) or the instruction that cleared
+    the I flag."""
+
+    cycle: int
+    pc: int
+    cycles: int
+
+
 @dataclass
 class SimLog:
     """The harness's log, parsed. ``last_cycle`` is the newest cycle seen (heartbeats included)."""
@@ -88,6 +99,7 @@ class SimLog:
     pins: list[PinEvent] = field(default_factory=list)
     uart: list[UartEvent] = field(default_factory=list)
     resets: list[int] = field(default_factory=list)  # cycles at which the MCU reset
+    irq_off: list[IrqOff] = field(default_factory=list)  # only with irq_off_over
     last_cycle: int = 0
 
     def pulses(self, port: str, bit: int, after_cycle: int = 0) -> list[tuple[int, int]]:
@@ -123,6 +135,8 @@ def parse_log(text: str) -> SimLog:
                 log.uart.append(UartEvent(cycle, ns, f[2], int(f[3], 16)))
             elif f[2] == "X" and len(f) == 3:
                 log.resets.append(cycle)
+            elif f[2] == "I" and len(f) == 5:
+                log.irq_off.append(IrqOff(cycle, int(f[3], 16), int(f[4])))
             elif f[2] != "H":
                 continue
         except ValueError:
@@ -158,12 +172,17 @@ class AvrSession:
 
 @contextmanager
 def avr_session(
-    elf: Path | None = None, log_path: Path | None = None, throttle: bool = True, baud: int = 115200
+    elf: Path | None = None,
+    log_path: Path | None = None,
+    throttle: bool = True,
+    baud: int = 115200,
+    irq_off_over: int = 0,
 ) -> Iterator[AvrSession]:
     """Runs `elf` (default: the built firmware, built first if missing) in simavr for the block.
 
     `baud` is the rate the harness feeds host bytes at: the one the ELF was built for (firmware's
-    config.h kBaud; ``build/telearm-fw-1m.elf`` runs at 1000000)."""
+    config.h kBaud; ``build/telearm-fw-1m.elf`` runs at 1000000). `irq_off_over` > 0 logs every
+    stretch of more than that many cycles with interrupts off (``SimLog.irq_off``)."""
     ok, why = avr_available()
     if not ok:
         raise RuntimeError(f"cannot run the firmware in simavr: {why}")
@@ -180,6 +199,8 @@ def avr_session(
     cmd = [str(HARNESS), "--elf", str(elf), "--log", str(log_path), "--baud", str(baud)]
     if not throttle:
         cmd.append("--no-throttle")
+    if irq_off_over > 0:
+        cmd += ["--irq-off-over", str(irq_off_over)]
     err_path = log_path.with_suffix(".stderr")
     with err_path.open("w") as err_file:
         proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=err_file, text=True)
