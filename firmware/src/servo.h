@@ -3,7 +3,8 @@
 // Timer1 runs free at 2 MHz (prescaler 8: 0.5 us ticks). A frame is 20 ms (40000 ticks); the attached
 // channels pulse one after the other, each rising as the previous one falls. Every edge is written by
 // the TIMER1_COMPA ISR, which wakes kLeadTicks early and spins on the compare flag, so edges land on
-// their tick whatever other interrupt was running. Each event does two port stores in a fixed order
+// their tick whatever other interrupt was running, as long as no code keeps interrupts off for longer
+// than servo.cpp kMaxBlockCycles (75). Each event does two port stores in a fixed order
 // and a pulse's rise and fall use the same store slot, so widths carry no systematic bias.
 //
 // The main loop publishes the next frame's schedule; the ISR takes it when it wakes for the next frame
