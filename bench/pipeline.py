@@ -22,6 +22,7 @@ import sys
 import tarfile
 import tempfile
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -30,7 +31,7 @@ from telearm.cli import DEMO_RECORDING, main
 from telearm.cli.options import PipelineSpec, build_pipeline
 from telearm.filters import make_filter
 from telearm.formats import read_skeletons
-from telearm.pipeline import Pipeline
+from telearm.pipeline import FrameResult, LiveSummary, Pipeline, run_live
 from telearm.servo import load_robot
 from telearm.vectorize import make_vectorizer
 
@@ -81,21 +82,37 @@ def retarget_cost(repeat: int) -> dict[str, dict[str, float]]:
 
 
 RETARGETERS = ("paper", "kinematic")
+#: wall-clock, and the CPU time of the thread alone (what the frame itself cost, without preemption)
+CLOCKS = {"wall": time.perf_counter, "cpu": time.thread_time}
+
+
+class _Sink:
+    """A link that takes the bytes and keeps nothing."""
+
+    def write(self, data: bytes) -> None:
+        pass
+
+
+def _keep(kept: list[FrameResult]) -> Callable[[FrameResult, LiveSummary], None]:
+    """``run_live``'s on_frame that keeps every result, as ``telearm live`` does."""
+    return lambda result, _summary: kept.append(result)
 
 
 def worker(repeat: int) -> None:
-    """Print, as JSON, the per-frame cost (us) of process() for each retargeter with the default filter:
-    what ``--against`` runs in each tree (only APIs that main has too), on this tree's copy of the recording."""
+    """Print, as JSON, the per-frame cost (us) of ``run_live`` for each retargeter with the default filter, as
+    ``telearm live`` runs it (keeping every frame's result): wall-clock, and the thread's CPU time in passes of
+    their own, so that a frame the machine's load preempted shows in the first and not in the second. What
+    ``--against`` runs in each tree (only APIs that main has too), on this tree's copy of the recording."""
     frames = list(read_skeletons(ROOT / DEMO_RECORDING.relative_to(DEMO_RECORDING.parents[2])))
     pipes = {r: build_pipeline(PipelineSpec(robot=str(ROBOT), retarget=r)) for r in RETARGETERS}
-    cost: dict[str, list[float]] = {r: [] for r in pipes}
+    cost: dict[str, list[float]] = {f"{r} {c}": [] for r in pipes for c in CLOCKS}
     for _ in range(repeat):
         for r, pipe in pipes.items():
-            pipe.reset()
-            for sk in frames:
-                t0 = time.perf_counter()
-                pipe.process(sk)
-                cost[r].append((time.perf_counter() - t0) * 1e6)
+            for c, clock in CLOCKS.items():
+                pipe.reset()
+                kept: list[FrameResult] = []
+                summary = run_live(pipe, frames, _Sink(), _keep(kept), clock=clock)
+                cost[f"{r} {c}"].extend(s * 1e6 for s in summary.cost_s)
     print(json.dumps(cost))
 
 
@@ -106,7 +123,8 @@ def against(rev: str, repeat: int, rounds: int = 4) -> dict[str, dict[str, float
         with tarfile.open(fileobj=io.BytesIO(archive.stdout)) as tar:
             tar.extractall(tmp, filter="data")
         trees = {rev: str(Path(tmp) / "src"), "this tree": str(ROOT / "src")}
-        cost: dict[str, dict[str, list[float]]] = {t: {r: [] for r in RETARGETERS} for t in trees}
+        cost: dict[str, dict[str, list[float]]] = {t: {f"{r} {c}": [] for r in RETARGETERS for c in CLOCKS}
+                                                    for t in trees}  # fmt: skip
         for _ in range(rounds):
             for tree, src in trees.items():
                 env = dict(os.environ, PYTHONPATH=src)
@@ -117,10 +135,12 @@ def against(rev: str, repeat: int, rounds: int = 4) -> dict[str, dict[str, float
                     cost[tree][r].extend(c)
     table: dict[str, dict[str, float]] = {}
     for tree, by_r in cost.items():
-        for r, c in by_r.items():
-            us = np.array(c)
+        for r in RETARGETERS:
+            wall, cpu = np.array(by_r[f"{r} wall"]), np.array(by_r[f"{r} cpu"])
             table[f"{tree}: {r}"] = {
-                "frames": len(us), "median_us": float(np.median(us)), "p99_us": float(np.percentile(us, 99)),
+                "frames": len(wall), "median_us": float(np.median(wall)), "p99_us": float(np.percentile(wall, 99)),
+                "max_us": float(wall.max()), "cpu_median_us": float(np.median(cpu)),
+                "cpu_p99_us": float(np.percentile(cpu, 99)), "cpu_max_us": float(cpu.max()),
             }  # fmt: skip
     return table
 
@@ -189,17 +209,22 @@ def main_bench() -> None:
     print(f"  kinematic / paper: median x{rc['ratio']['median_us']:.2f}, p99 x{rc['ratio']['p99_us']:.2f}")
 
     if args.against:
-        print(f"per-frame cost, default filter, this tree against {args.against} (alternating subprocess rounds)")
-        print(f"  {'tree: retargeter':28s} {'frames':>7s} {'median us':>10s} {'p99 us':>8s}")
+        print(
+            f"per-frame cost of run_live (keeping every result, as `telearm live` does), default filter, this "
+            f"tree against {args.against} (alternating rounds); wall-clock, then the thread's CPU time"
+        )
+        print(f"  {'tree: retargeter':28s} {'frames':>7s} {'median us':>10s} {'p99 us':>8s} {'max us':>8s} "
+              f"{'cpu median':>10s} {'cpu p99':>8s} {'cpu max':>8s}")  # fmt: skip
         table = against(args.against, args.repeat)
         results["against"] = {"rev": args.against, **table}
         for name, r in table.items():
-            print(f"  {name:28s} {r['frames']:7d} {r['median_us']:10.1f} {r['p99_us']:8.1f}")
+            print(f"  {name:28s} {r['frames']:7d} {r['median_us']:10.1f} {r['p99_us']:8.1f} {r['max_us']:8.0f} "
+                  f"{r['cpu_median_us']:10.1f} {r['cpu_p99_us']:8.1f} {r['cpu_max_us']:8.0f}")  # fmt: skip
         base, now = f"{args.against}: ", "this tree: "
         for r in RETARGETERS:
             a, b = table[base + r], table[now + r]
-            print(f"  {r}: this tree / {args.against}: median x{b['median_us'] / a['median_us']:.2f}, "
-                  f"p99 x{b['p99_us'] / a['p99_us']:.2f}")  # fmt: skip
+            print(f"  {r}: this tree / {args.against}: " + ", ".join(
+                f"{k.replace('_us', '')} x{b[k] / a[k]:.2f}" for k in a if k.endswith("_us")))  # fmt: skip
         k, p = table[now + "kinematic"], table[base + "paper"]
         print(f"  kinematic (this tree) / paper ({args.against}): median x{k['median_us'] / p['median_us']:.2f}, "
               f"p99 x{k['p99_us'] / p['p99_us']:.2f}")  # fmt: skip
