@@ -164,11 +164,12 @@ class PaperVectorizer(Vectorizer):
                 joints.append(NAN3)
                 conf.append(0.0)
         first, second, _, chan_conf = _va_kernel(FLOATS, joints, conf, plan.has_spine, self.compensate_rotation)
-        cos = _cos_to_axis(FLOATS, first, second)
-        with np.errstate(invalid="ignore"):
-            deg: list[float] = np.degrees(np.arccos(cos)).tolist()
-        values = [v if isfinite(v) else math.nan for v in deg]
-        return np.array(values), np.array([c if isfinite(v) else 0.0 for v, c in zip(deg, chan_conf, strict=True)])
+        # In place on one array: the cosines are clipped to [-1, 1] or NaN (a zero-length projection), so each
+        # arc cosine is finite or NaN, and NaN raises no floating-point flag.
+        values = np.array(_cos_to_axis(FLOATS, first, second))
+        np.arccos(values, out=values)
+        np.degrees(values, out=values)
+        return values, np.array([c if v == v else 0.0 for v, c in zip(values.tolist(), chan_conf, strict=True)])
 
     def projection_ratios(self, positions: FloatArray, confidence: FloatArray, joint_set: JointSet) -> FloatArray:
         """``L_proj / L`` per channel: how much of its segment each angle's 2-D projection keeps (0..1; NaN where
