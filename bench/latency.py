@@ -60,7 +60,7 @@ from numpy.typing import NDArray
 from doc_sections import markers, replace_section
 from filterbench.scoring import LAG_MIN_PEAK
 from firmware import FAST_ELF, _config_pins, measure_sim
-from telearm.cli.options import DEFAULT_FILTER, PipelineSpec, build_pipeline
+from telearm.cli.options import DEFAULT_FILTER, PipelineSpec, build_pipeline, spec_from_args
 from telearm.evaluation.metrics import lag_xcorr
 from telearm.links import avr
 from telearm.links.emulator import emulated_controller
@@ -223,7 +223,9 @@ def webcam_path(video: Path) -> dict[str, Any]:
             "pose_ms": [1e3 * s for s in src.estimate_s], "pipeline_ms": live.pipeline_ms,
             "host_ms": live.host_ms}  # fmt: skip
     sent = _servo(live.results)
-    out["filter_lag"] = output_lag(sent, _offline(live.skeletons, "none"), fps)
+    none = _offline(live.skeletons, "none")
+    out["filter_lag"] = output_lag(sent, none, fps)
+    out["jitter"], out["jitter_unfiltered"] = jitter(sent), jitter(none)
 
     ok, why = pose_model_available("lite")
     site = str(bundled_model_path("lite").parents[3]) + os.sep  # the install's own folder: not for the docs
@@ -244,6 +246,47 @@ def webcam_path(video: Path) -> dict[str, Any]:
     out["_times"] = [r.timestamp for r in live.results]
     out["_servo"] = sent
     return out
+
+
+def jitter(servo: FloatArray) -> dict[str, float]:
+    """How much the sent servo degrees shake: per servo the median and p95 of |second difference| (degrees a
+    frame, a frame: noise shows there, smooth motion hardly), then the median over the servos that moved."""
+    d2 = np.abs(np.diff(servo, 2, axis=0))
+    keep = [k for k in range(d2.shape[1]) if np.isfinite(d2[:, k]).sum() > 2]
+    if not keep:
+        return {"median_deg": float("nan"), "p95_deg": float("nan")}
+    return {"median_deg": float(np.median([np.nanmedian(d2[:, k]) for k in keep])),
+            "p95_deg": float(np.median([np.nanpercentile(d2[:, k], 95) for k in keep]))}  # fmt: skip
+
+
+def low_latency_spec() -> PipelineSpec:
+    """The pipeline ``--latency low`` runs, resolved by the command line's own code."""
+    return spec_from_args(argparse.Namespace(robot=str(ROBOT), latency="low"))
+
+
+def low_latency_path(video: Path, default: dict[str, Any]) -> dict[str, Any]:
+    """The webcam path with ``--latency low``: MediaPipe's smoothing off, the profile's filter, speed 0; its lag
+    and jitter against the unfiltered output, and how far its servo output is from the default's."""
+    from telearm.sources.mediapipe_pose import MediaPipeSource
+
+    _say(f"webcam path, --latency low: {video.name}, full model, smoothing off, through run_live")
+    src = MediaPipeSource(video, smooth=False)
+    spec = low_latency_spec()
+    live = run_host(src, build_pipeline(spec), capture_clock=src)
+    fps = _fps(live.skeletons)
+    sent = _servo(live.results)
+    none = _offline(live.skeletons, "none")
+    n = min(len(sent), len(default["_servo"]))
+    diff = np.abs(sent[:n] - default["_servo"][:n])
+    diff = diff[np.isfinite(diff)]
+    return {
+        "filter_params": spec.params, "fps": fps, "frames": len(live.skeletons),
+        "decode_ms": [1e3 * s for s in src.decode_s], "pose_ms": [1e3 * s for s in src.estimate_s],
+        "pipeline_ms": live.pipeline_ms, "host_ms": live.host_ms, "filter_lag": output_lag(sent, none, fps),
+        "jitter": jitter(sent), "jitter_unfiltered": jitter(none),
+        "vs_default_median_deg": float(np.median(diff)), "vs_default_p95_deg": float(np.percentile(diff, 95)),
+        "_lines": [r.data for r in live.results], "_times": [r.timestamp for r in live.results], "_servo": sent,
+    }  # fmt: skip
 
 
 def file_path(recording: Path) -> dict[str, Any]:
@@ -436,6 +479,22 @@ def robot_side(path: dict[str, Any], baud: int) -> dict[str, Any]:
     }
 
 
+def robot_side_low(path: dict[str, Any]) -> dict[str, Any]:
+    """The ``--latency low`` lines (speed 0 already: no ramp) into the 1 Mbaud firmware build at 1 Mbaud."""
+    baud = 1_000_000
+    _say("  firmware in simavr: the --latency low lines, 1 Mbaud build")
+    lines = path["_lines"]
+    st = firmware_stream(lines, path["_times"], FAST_ELF, baud)
+    return {
+        "baud": baud,
+        "line_bytes": [d["bytes"] for d in st["lines"]],
+        "wire_ms": [1e3 * d["bytes"] * 10 / baud for d in st["lines"]],
+        "apply_us": [d["apply_cycles"] / (avr.CPU_HZ / 1e6) for d in st["lines"]],
+        "frame_wait_ms": frame_wait(st, lines),
+        "ramp_ms": 0.0,  # every line is speed 0: the robot side moves at once
+    }
+
+
 # -- the table -------------------------------------------------------------------------------------------------
 
 
@@ -453,19 +512,20 @@ def _total(samples: list[list[float] | float], rng: np.random.Generator) -> dict
 
 def build_rows(res: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """The table's rows: per term, each path's samples (a list: per frame; a float: one lag), floor and how."""
-    w, f = res.get("webcam"), res["file"]
-    fw_w, fw_f = (w or {}).get("robot"), f.get("robot")
+    w, f, lo = res.get("webcam"), res["file"], res.get("low")
+    fw_w, fw_f, fw_l = (w or {}).get("robot"), f.get("robot"), (lo or {}).get("robot")
     fast = res.get("firmware_1m")
     nan = float("nan")
     rows: list[dict[str, Any]] = []
 
-    def row(term: str, ws: Any, fs: Any, floor: float, how: str) -> None:
-        rows.append({"term": term, "webcam": ws, "file": fs, "floor": floor, "how": how})
+    def row(term: str, ws: Any, ls: Any, fs: Any, floor: float, how: str) -> None:
+        rows.append({"term": term, "webcam": ws, "low": ls, "file": fs, "floor": floor, "how": how})
 
     lite = w is not None and "lite" in w["model_ms"]
     row(
         "capture / decoding",
         w["decode_ms"] if w else None,
+        lo["decode_ms"] if lo else None,
         f["capture_ms"],
         0.0,
         "a camera handing over raw frames: no decode (file: the replay on time)",
@@ -479,10 +539,11 @@ def build_rows(res: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any
     else:
         pose_floor = float(np.median(full)) if full else nan
         pose_how = "full model, median: the fastest that runs here (lite: below)"
-    row("pose model (MediaPipe full)", full, None, pose_floor, pose_how)
+    row("pose model (MediaPipe full)", full, lo["pose_ms"] if lo else None, None, pose_floor, pose_how)
     row(
         "pose smoothing lag (MediaPipe)",
         w["smoothing_lag"]["lag_ms"] if w else None,
+        0.0 if lo else None,
         None,
         0.0,
         "--pose-smoothing off",
@@ -490,21 +551,24 @@ def build_rows(res: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any
     row(
         "pipeline (run_live: skeleton -> bytes written)",
         w["pipeline_ms"] if w else None,
+        lo["pipeline_ms"] if lo else None,
         f["pipeline_ms"],
         float(np.min(f["pipeline_ms"])),
         "today's fastest frame (file path)",
     )
     row(
-        f"filter lag ({DEFAULT_FILTER})",
+        f"filter lag ({DEFAULT_FILTER}; low: its q doubled)",
         w["filter_lag"]["lag_ms"] if w else None,
+        lo["filter_lag"]["lag_ms"] if lo else None,
         f["filter_lag"]["lag_ms"],
         0.0,
         "--filter none (unfiltered jitter)",
     )
     bytes_med = float(np.median(fw_f["line_bytes"])) if fw_f else nan
     row(
-        f"wire ({fw_f['baud'] if fw_f else '-'} baud, 8N1)",
+        f"wire ({fw_f['baud'] if fw_f else '-'} baud; low: 1 Mbaud; 8N1)",
         fw_w["wire_ms"] if fw_w else None,
+        fw_l["wire_ms"] if fw_l else None,
         fw_f["wire_ms"] if fw_f else None,
         1e3 * bytes_med * 10 / 1_000_000,
         "the same line at 1 Mbaud",
@@ -512,6 +576,7 @@ def build_rows(res: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any
     row(
         "firmware apply at the LF",
         [u / 1e3 for u in fw_w["apply_us"]] if fw_w else None,
+        [u / 1e3 for u in fw_l["apply_us"]] if fw_l else None,
         [u / 1e3 for u in fw_f["apply_us"]] if fw_f else None,
         float(np.min(fw_f["apply_us"])) / 1e3 if fw_f else nan,
         "fastest line measured",
@@ -519,6 +584,7 @@ def build_rows(res: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any
     row(
         "servo frame wait (incl. place in the pulse train)",
         fw_w["frame_wait_ms"] if fw_w else None,
+        fw_l["frame_wait_ms"] if fw_l else None,
         fw_f["frame_wait_ms"] if fw_f else None,
         float(np.min(fw_f["frame_wait_ms"])) if fw_f else nan,
         "fastest (line, servo) measured",
@@ -526,13 +592,14 @@ def build_rows(res: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any
     row(
         "ramp (robot speed vs speed 0)",
         fw_w["ramp_ms"] if fw_w else None,
+        fw_l["ramp_ms"] if fw_l else None,
         fw_f["ramp_ms"] if fw_f else None,
         0.0,
         "speed = 0 in the robot file",
     )
     rng = np.random.default_rng(14)
     totals = {}
-    for key in ("webcam", "file"):
+    for key in ("webcam", "low", "file"):
         samples = [r[key] for r in rows if r[key] is not None]
         totals[key] = _total(samples, rng) if samples else {"median": nan, "p99": nan}
     totals["floor"] = float(np.nansum([r["floor"] for r in rows]))
@@ -553,12 +620,27 @@ def _cell(v: Any) -> str:
 
 
 def _notes(res: dict[str, Any], totals: dict[str, Any]) -> list[str]:
-    goal = totals["webcam"]["median"]
+    goal, low = totals["webcam"]["median"], totals["low"]["median"]
     verdict = "met" if goal <= GOAL_MS else "not met"
+    low_verdict = "met" if low <= GOAL_MS else "not met"
+    with_low = f"; {low:.1f} ms with `--latency low`, {low_verdict}" if low == low else ""
     out = [
         f"Goal (issue 14): operator motion to pulse, excluding the camera, median <= {GOAL_MS:.0f} ms on the "
-        f"webcam path: {goal:.1f} ms, {verdict}."
+        f"webcam path: {goal:.1f} ms by default, {verdict}{with_low}."
     ]
+    lo, w = res.get("low"), res.get("webcam")
+    if lo and w:
+        out.append(
+            f"What `--latency low` costs (webcam path, servo degrees sent; jitter: per servo the median of "
+            f"|second difference| a frame, median over the servos): jitter {w['jitter']['median_deg']:.2f} deg by "
+            f"default, {lo['jitter']['median_deg']:.2f} with the profile (unfiltered: "
+            f"{lo['jitter_unfiltered']['median_deg']:.2f}; p95 {w['jitter']['p95_deg']:.1f}, "
+            f"{lo['jitter']['p95_deg']:.1f}, {lo['jitter_unfiltered']['p95_deg']:.1f}); the profile's output "
+            f"differs from the default's by {lo['vs_default_median_deg']:.2f} deg median, "
+            f"{lo['vs_default_p95_deg']:.1f} p95 (most of it the lag it removes). Filter: `{DEFAULT_FILTER}` with "
+            + ", ".join(f"{k}={v:g}" for k, v in lo["filter_params"].items())
+            + "; the robot's ramp off (speed 0; the controller still clamps to the robot file's limits)."
+        )
     for key in ("webcam", "file"):
         rb = res.get(key, {}).get("robot")
         if rb:
@@ -608,13 +690,16 @@ def _model_table(w: dict[str, Any]) -> list[str]:
 
 def table(res: dict[str, Any]) -> str:
     rows, totals = build_rows(res)
-    head = ("term", "webcam: median (p99) ms", "Kinect file: median (p99) ms", "floor ms", "floor: how")
-    body = [(r["term"], _cell(r["webcam"]), _cell(r["file"]), _cell(r["floor"]), r["how"]) for r in rows]
-    tw, tf = totals["webcam"], totals["file"]
+    head = ("term", "webcam: median (p99) ms", "webcam, --latency low", "Kinect file: median (p99) ms", "floor ms",
+            "floor: how")  # fmt: skip
+    body = [(r["term"], _cell(r["webcam"]), _cell(r["low"]), _cell(r["file"]), _cell(r["floor"]), r["how"])
+            for r in rows]  # fmt: skip
+    tw, tl, tf = totals["webcam"], totals["low"], totals["file"]
     body.append(
         (
             "**operator motion -> pulse**",
             f"{tw['median']:.1f} ({tw['p99']:.1f})",
+            f"{tl['median']:.1f} ({tl['p99']:.1f})",
             f"{tf['median']:.1f} ({tf['p99']:.1f})",
             f"{totals['floor']:.1f}",
             "webcam path, every floor at once",
@@ -653,6 +738,7 @@ def main() -> int:
     if args.video.is_file():
         try:
             res["webcam"] = webcam_path(args.video)
+            res["low"] = low_latency_path(args.video, res["webcam"])
         except ImportError as e:
             _say(f"webcam path skipped: {e}")
     else:
@@ -667,12 +753,15 @@ def main() -> int:
             if key in res:
                 _say(f"{key} path, robot side")
                 res[key]["robot"] = robot_side(res[key], robot.baud)
+        if "low" in res:
+            _say("webcam path, --latency low, robot side")
+            res["low"]["robot"] = robot_side_low(res["low"])
         _say("1 Mbaud first byte -> pulse (bench/firmware.py measure_sim)")
         res["firmware_1m"] = measure_sim(FAST_ELF, 1_000_000, args.trials)
     machine = f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs"
     text = table(res)
     print(text)
-    for key in ("webcam", "file"):
+    for key in ("webcam", "low", "file"):
         for k in [k for k in res.get(key, {}) if k.startswith("_")]:
             del res[key][k]
     _, totals = build_rows(res)

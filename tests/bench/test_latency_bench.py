@@ -90,3 +90,22 @@ def test_models_run_in_turn_do_not_disturb_each_other(shared_data: Path) -> None
     np.testing.assert_array_equal(np.array([s.positions for s in a]), np.array([s.positions for s in b]))
     assert bench.model_difference(a, b)["joint_median_mm"] == 0.0
     assert bench.model_difference(a, raw)["joint_median_mm"] > 0.0
+
+
+def test_jitter_is_the_shake_and_not_the_motion(keraal: tuple[list, np.ndarray]) -> None:
+    _, sent = keraal
+    t = np.arange(200, dtype=np.float64)[:, None]
+    ramp = np.hstack([10.0 + 0.5 * t, 90.0 - 0.25 * t])
+    assert bench.jitter(ramp) == {"median_deg": 0.0, "p95_deg": 0.0}
+    shake = ramp + 0.5 * (-1.0) ** t  # +-0.5 degrees every other frame: |second difference| 2
+    assert bench.jitter(shake)["median_deg"] == pytest.approx(2.0)
+    # on recorded motion the default filter shakes less than no filter
+    filtered = bench._offline(keraal[0], bench.DEFAULT_FILTER)
+    assert bench.jitter(filtered)["median_deg"] < bench.jitter(sent)["median_deg"]
+
+
+def test_the_low_latency_column_runs_what_the_command_line_runs() -> None:
+    from telearm.cli.options import LOW_LATENCY_FILTER_PARAMS
+
+    spec = bench.low_latency_spec()
+    assert spec.params == LOW_LATENCY_FILTER_PARAMS and not spec.ramp and spec.robot == str(bench.ROBOT)

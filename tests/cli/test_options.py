@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from telearm.cli import DEMO_RECORDING, main
@@ -111,6 +112,9 @@ def test_the_retargeter_defaults_by_robot_and_filter(tmp_path: Path) -> None:
         (["--pose-model", "lite"], {"model": "lite"}),
         (["--model", "pose.task", "--pose-smoothing", "off"], {"model": "pose.task", "smooth": False}),
         (["--pose-smoothing", "on"], {}),
+        (["--latency", "low"], {"smooth": False}),
+        (["--latency", "low", "--pose-smoothing", "on"], {}),  # the user's own choice wins
+        (["--latency", "default"], {}),
     ],
 )
 def test_pose_options_reach_the_source_only_when_set(argv: list[str], expected: dict[str, object]) -> None:
@@ -127,4 +131,57 @@ def test_every_live_command_takes_the_pose_options(command: str) -> None:
 
     sub = next(a for a in make_parser()._actions if isinstance(a, argparse._SubParsersAction))
     options = {s for a in sub.choices[command]._actions for s in a.option_strings}
-    assert {"--pose-model", "--pose-smoothing"} <= options
+    assert {"--pose-model", "--pose-smoothing", "--latency"} <= options
+
+
+def _spec(argv: list[str]) -> PipelineSpec:
+    from telearm.cli.options import add_pipeline_options, add_pose_options
+
+    p = argparse.ArgumentParser()
+    add_pose_options(p)
+    add_pipeline_options(p)
+    return spec_from_args(p.parse_args(argv))
+
+
+def test_latency_low_lightens_the_default_filter_and_turns_the_ramp_off() -> None:
+    from telearm.cli.options import LOW_LATENCY_FILTER_PARAMS
+
+    assert _spec([]) == PipelineSpec()
+    low = _spec(["--latency", "low"])
+    assert (low.filter, low.params, low.ramp) == ("telearm", LOW_LATENCY_FILTER_PARAMS, False)
+    assert LOW_LATENCY_FILTER_PARAMS["q"] > _default_q()  # less smoothing than the default: less lag
+    # the user's own filter settings win over the profile's; the ramp stays off
+    assert _spec(["--latency", "low", "--param", "q=9000"]).params == {"q": 9000}
+    named = _spec(["--latency", "low", "--filter", "one-euro"])
+    assert (named.filter, named.params, named.ramp) == ("one-euro", {}, False)
+
+
+def _default_q() -> float:
+    import inspect
+
+    from telearm.filters import filter_class
+
+    return float(inspect.signature(filter_class("telearm").__init__).parameters["q"].default)
+
+
+@pytest.mark.parametrize("retarget", ["paper", "kinematic"])
+def test_without_the_ramp_every_line_moves_at_once_within_the_same_limits(retarget: str) -> None:
+    from telearm.formats import read_skeletons
+    from telearm.protocols.telearm_ascii import LineParser
+
+    frames = list(read_skeletons(DEMO_RECORDING))[:60]
+    ramp = build_pipeline(PipelineSpec(retarget=retarget))
+    flat = build_pipeline(dataclasses.replace(PipelineSpec(retarget=retarget), ramp=False))
+    assert [s.speed for s in ramp.robot.servos] != [0.0] * 8 and [s.speed for s in flat.robot.servos] == [0.0] * 8
+    assert [s.limits for s in flat.robot.servos] == [s.limits for s in ramp.robot.servos]
+    assert flat.robot.rest_speed == ramp.robot.rest_speed > 0  # resting still eases
+    parser = LineParser(frozenset(int(i) for i in flat.map.ids))
+    moves = 0
+    for sk in frames:
+        a, b = ramp.process(sk), flat.process(sk)
+        np.testing.assert_array_equal(a.servo, b.servo)  # the same targets, only the ramp differs
+        for line in parser.feed(b.data):
+            assert all(m.speed == 0 for m in line.moves)
+            moves += len(line.moves)
+    assert moves > 0
+

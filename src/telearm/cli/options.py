@@ -8,6 +8,7 @@ filter's own signature so a typo or a wrong type is a clear error at start, not 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import inspect
 import json
 import types
@@ -35,6 +36,13 @@ DEFAULT_ROBOT = "robots/telebot.toml"
 DEFAULT_FILTER, DEFAULT_JOINT_FILTER = "telearm", "none"
 #: What evaluation compares against when no filter is named: the paper's own filter.
 EVAL_DEFAULT_FILTER = "paper-lkf"
+#: ``--latency low``: what the profile changes, each a setting that exists on its own (docs/latency.md): the
+#: angle filter's process noise doubled (less lag for a little more jitter: bench/latency.py), the robot's
+#: ramp off (every servo's speed 0: the controller moves at once; limits stay the robot file's) and, on the
+#: MediaPipe sources, MediaPipe's own landmark smoothing off. The link's baud is the controller's: flash the
+#: 1 Mbaud build and pass ``--baud 1000000``.
+LATENCY_PROFILES = ("default", "low")
+LOW_LATENCY_FILTER_PARAMS: dict[str, ParamValue] = {"q": 28000.0}
 #: Skeleton -> channels (``RETARGETERS``): ``kinematic`` (the robot's joint angles that reproduce the operator's
 #: segment directions, telearm.vectorize.kinematic) by default; ``paper`` is the paper's VA, as published.
 DEFAULT_RETARGET = "kinematic"
@@ -117,6 +125,8 @@ class PipelineSpec:
     #: An operator file (``telearm calibrate --operator``) whose arm lengths seed the tracking gate; None: the
     #: gate learns them from the first frames
     operator: str | None = None
+    #: False: every servo's ramp speed 0 (the controller moves at once; ``--latency low``); True: the robot file's
+    ramp: bool = True
 
     @property
     def label(self) -> str:
@@ -138,6 +148,9 @@ def spec_from_args(args: argparse.Namespace, default_filter: str = DEFAULT_FILTE
     """The :class:`PipelineSpec` of a parsed command line (the options :func:`add_pipeline_options` adds)."""
     f, j = resolve_smoothing(getattr(args, "filter", None), getattr(args, "joint_filter", None), default_filter)
     params = parse_params(getattr(args, "param", None))
+    low = getattr(args, "latency", "default") == "low"
+    if low and f == DEFAULT_FILTER and getattr(args, "filter", None) is None:
+        params = LOW_LATENCY_FILTER_PARAMS | params  # the user's own --param wins
     check_filter_params(f, params)
     return PipelineSpec(
         robot=getattr(args, "robot", DEFAULT_ROBOT) or DEFAULT_ROBOT,
@@ -147,6 +160,7 @@ def spec_from_args(args: argparse.Namespace, default_filter: str = DEFAULT_FILTE
         joint_params=parse_params(getattr(args, "joint_param", None), "--joint-param"),
         retarget=getattr(args, "retarget", None),
         operator=getattr(args, "operator", None),
+        ramp=not low,
     )
 
 
@@ -174,6 +188,8 @@ def build_pipeline(spec: PipelineSpec) -> Pipeline:
     """The live/batch pipeline of ``spec``: the retargeter (kinematic or the paper's VA), the chosen filters,
     the robot's servo map."""
     robot = load_robot(robot_path(spec.robot))
+    if not spec.ramp:
+        robot = without_ramp(robot)
     retarget = resolve_retarget(spec.retarget, robot, spec.filter)
     try:
         va, angle_filter = make_retargeter(retarget, robot, spec.filter, spec.params)
@@ -189,6 +205,12 @@ def build_pipeline(spec: PipelineSpec) -> Pipeline:
     if spec.operator:
         _seed_gate(va, spec.operator)
     return Pipeline(va, angle_filter, robot, joint_smoother=joints)
+
+
+def without_ramp(robot: Robot) -> Robot:
+    """``robot`` with every servo's ramp speed 0: the controller moves each servo at once, within the same limits
+    (the rest pose keeps its own ``rest_speed``)."""
+    return dataclasses.replace(robot, servos=tuple(dataclasses.replace(s, speed=0.0) for s in robot.servos))
 
 
 def _seed_gate(va: object, operator: str) -> None:
@@ -261,8 +283,14 @@ def add_pose_options(p: argparse.ArgumentParser) -> None:
         "mediapipe package: never downloaded) or a PoseLandmarker .task file",
     )  # fmt: skip
     p.add_argument(
-        "--pose-smoothing", choices=["on", "off"], default="on",
-        help="MediaPipe's own landmark smoothing (off: less lag before telearm's filter, more jitter)",
+        "--pose-smoothing", choices=["on", "off"], default=None,
+        help="MediaPipe's own landmark smoothing (off: less lag before telearm's filter, more jitter; default: "
+        "on, off with --latency low)",
+    )  # fmt: skip
+    p.add_argument(
+        "--latency", choices=LATENCY_PROFILES, default="default",
+        help="low: every optional delay off (MediaPipe's smoothing, the robot's ramp) and a lighter angle filter, "
+        "for more jitter (docs/latency.md; the link's baud stays --baud's: 1000000 needs the 1 Mbaud firmware)",
     )  # fmt: skip
 
 
@@ -271,7 +299,8 @@ def pose_source_options(args: argparse.Namespace) -> dict[str, Any]:
     opts: dict[str, Any] = {}
     if getattr(args, "pose_model", None):
         opts["model"] = args.pose_model
-    if getattr(args, "pose_smoothing", "on") == "off":
+    smoothing = getattr(args, "pose_smoothing", None)
+    if smoothing == "off" or (smoothing is None and getattr(args, "latency", "default") == "low"):
         opts["smooth"] = False
     return opts
 
@@ -323,7 +352,8 @@ def positive_baud(text: str) -> int:
 
 __all__: Sequence[str] = [
     "DEFAULT_FILTER", "DEFAULT_JOINT_FILTER", "DEFAULT_RETARGET", "DEFAULT_ROBOT", "EVAL_DEFAULT_FILTER",
-    "RETARGETERS", "ParamValue", "PipelineSpec", "add_filter_options", "add_link_options", "add_pipeline_options",
-    "add_retarget_option", "build_pipeline", "check_filter_params", "open_live_link", "parse_params",
-    "parse_value", "positive_baud", "resolve_retarget", "resolve_smoothing", "robot_path", "spec_from_args",
+    "LATENCY_PROFILES", "LOW_LATENCY_FILTER_PARAMS", "RETARGETERS", "ParamValue", "PipelineSpec",
+    "add_filter_options", "add_link_options", "add_pipeline_options", "add_retarget_option", "build_pipeline",
+    "check_filter_params", "open_live_link", "parse_params", "parse_value", "positive_baud", "resolve_retarget",
+    "resolve_smoothing", "robot_path", "spec_from_args", "without_ramp",
 ]  # fmt: skip
