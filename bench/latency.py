@@ -31,6 +31,12 @@ Every term is measured in this run, on real motion, through the code the live co
   servo's place in the pulse train), with speed 0 lines; ramp: per servo, the lag of the pulse widths (as
   degrees, on a 1 ms grid) behind the commanded degrees with the robot's speed, minus the same lag with
   speed 0 (which holds the frame wait).
+* ``--latency low`` (its own column): the webcam path again with the profile the command line resolves
+  (``spec_from_args``: MediaPipe's smoothing off, the filter's ``q`` doubled, every servo's speed 0), its
+  lines into the 1 Mbaud firmware build at 1 Mbaud; its cost beside the time saved: the jitter of what it sends
+  (per servo the median |second difference| a frame) against the default's and the unfiltered output's, and
+  how far its servo output is from the default's. A lag/jitter table over the filter's ``q`` with and without
+  MediaPipe's smoothing, on the skeletons of the model comparison, shows where the profile sits.
 * floor: what the term comes to with the fastest option that exists (a model, a setting, a baud rate),
   measured where it can run here, or the bound the physics sets; the "how" column says which.
 
@@ -43,6 +49,7 @@ from __future__ import annotations
 
 import argparse
 import bisect
+import inspect
 import json
 import os
 import platform
@@ -60,8 +67,15 @@ from numpy.typing import NDArray
 from doc_sections import markers, replace_section
 from filterbench.scoring import LAG_MIN_PEAK
 from firmware import FAST_ELF, _config_pins, measure_sim
-from telearm.cli.options import DEFAULT_FILTER, PipelineSpec, build_pipeline, spec_from_args
+from telearm.cli.options import (
+    DEFAULT_FILTER,
+    LOW_LATENCY_FILTER_PARAMS,
+    PipelineSpec,
+    build_pipeline,
+    spec_from_args,
+)
 from telearm.evaluation.metrics import lag_xcorr
+from telearm.filters import filter_class
 from telearm.links import avr
 from telearm.links.emulator import emulated_controller
 from telearm.links.serial_link import SerialLink
@@ -242,10 +256,38 @@ def webcam_path(video: Path) -> dict[str, Any]:
     out["smoothing_lag"] = output_lag(_offline(ref, DEFAULT_FILTER), _offline(runs["full, smoothing off"][0],
                                       DEFAULT_FILTER), fps)  # fmt: skip
     out["models"] = {name: model_difference(ref, sks) for name, (sks, _) in runs.items() if name != "full"}
+    out["tradeoff"] = lag_jitter_tradeoff({"on": ref, "off": runs["full, smoothing off"][0]}, fps)
     out["_lines"] = [r.data for r in live.results]
     out["_times"] = [r.timestamp for r in live.results]
     out["_servo"] = sent
     return out
+
+
+#: The telearm filter's process noise tried against the lag and jitter it gives: the default's, the profile's,
+#: and twice that again.
+DEFAULT_Q = float(inspect.signature(filter_class(DEFAULT_FILTER).__init__).parameters["q"].default)
+PROFILE_Q = float(LOW_LATENCY_FILTER_PARAMS["q"])  # type: ignore[arg-type]
+TRADEOFF_Q = (DEFAULT_Q, PROFILE_Q, 2 * PROFILE_Q)
+
+
+def _with_q(skeletons: list[Skeleton], q: float) -> FloatArray:
+    pipe = build_pipeline(PipelineSpec(robot=str(ROBOT), params={"q": q}))
+    pipe.reset()
+    return np.array([pipe.process(sk).servo for sk in skeletons])
+
+
+def lag_jitter_tradeoff(by_smoothing: dict[str, list[Skeleton]], fps: float) -> list[dict[str, Any]]:
+    """Per MediaPipe smoothing setting and filter ``q``: the filter's lag behind the unfiltered output of the
+    same skeletons, and the jitter of what it sends (the unfiltered row: ``q`` None)."""
+    rows = []
+    for smoothing, skeletons in by_smoothing.items():
+        none = _offline(skeletons, "none")
+        rows.append({"smoothing": smoothing, "q": None, "lag_ms": 0.0, **jitter(none)})
+        for q in TRADEOFF_Q:
+            sent = _with_q(skeletons, q)
+            rows.append({"smoothing": smoothing, "q": q, "lag_ms": output_lag(sent, none, fps)["lag_ms"],
+                         **jitter(sent)})  # fmt: skip
+    return rows
 
 
 def jitter(servo: FloatArray) -> dict[str, float]:
@@ -371,14 +413,19 @@ def firmware_stream(lines: list[bytes], times: list[float], elf: Path, baud: int
         upto = (bisect.bisect_right(busy_rise, rx[k].cycle) if n + 1 < len(keep) and k < len(rx)
                 else len(busy_pulses))  # fmt: skip
         mine = busy_pulses[at:upto]
-        if len(got) < len(data) or len(mine) < len(data):
-            raise RuntimeError("the simulator's log is missing received bytes or their busy pulses")
+        if len(got) < len(data):
+            raise RuntimeError("the simulator's log is missing received bytes")
         lf = got[-1].cycle
-        apply = mine[len(data) - 1 :]
+        # bytes back to back at 1 Mbaud: the busy pin can stay high from one byte into the next (fewer pulses
+        # than bytes); then the apply is every pulse still running at the LF
+        merged = len(mine) < len(data)
+        apply = [(r, w) for r, w in mine if r + w > lf] if merged else mine[len(data) - 1 :]
+        if not apply:
+            raise RuntimeError("the simulator's log has no busy pulse at a line's LF")
         parse = sum(w for _, w in mine)
         per_line.append({"first": got[0].cycle, "lf": lf, "apply_end": apply[-1][0] + apply[-1][1],
                          "apply_cycles": sum(w for _, w in apply), "parse_cycles": parse,
-                         "bytes": len(data)})  # fmt: skip
+                         "bytes": len(data), "busy_merged": merged})  # fmt: skip
     return {"lines": per_line, "servo_pulses": servo_pulses, "last_cycle": log.last_cycle}
 
 
@@ -492,6 +539,7 @@ def robot_side_low(path: dict[str, Any]) -> dict[str, Any]:
         "apply_us": [d["apply_cycles"] / (avr.CPU_HZ / 1e6) for d in st["lines"]],
         "frame_wait_ms": frame_wait(st, lines),
         "ramp_ms": 0.0,  # every line is speed 0: the robot side moves at once
+        "lines_busy_merged": sum(d["busy_merged"] for d in st["lines"]),
     }
 
 
@@ -650,6 +698,12 @@ def _notes(res: dict[str, Any], totals: dict[str, Any]) -> list[str]:
                 f"{100 * rb['share_faster_than_speed']:.0f} % of frame steps (some servo); the ramp is measured "
                 f"on {rb['servos_measured']} of 8 servos; {int(np.median(rb['line_bytes']))} bytes a line."
             )
+    merged = ((res.get("low") or {}).get("robot") or {}).get("lines_busy_merged", 0)
+    if merged:
+        out.append(
+            f"`--latency low` at 1 Mbaud: on {merged} lines the busy pin stayed high from one byte into the next; "
+            "their apply is counted from the pulse running at the LF (a few bytes' parsing more)."
+        )
     fast = res.get("firmware_1m")
     if fast:
         e = fast["e2e_sim_ms"]
@@ -711,7 +765,31 @@ def table(res: dict[str, Any]) -> str:
         lines += ["", note]
     if res.get("webcam"):
         lines += ["", *_model_table(res["webcam"])]
+        lines += ["", *_tradeoff_table(res["webcam"])]
     return "\n".join(lines)
+
+
+def _tradeoff_table(w: dict[str, Any]) -> list[str]:
+    out = [
+        "Lag against jitter on the same video (the full model's skeletons with and without MediaPipe's smoothing, "
+        f"frame by frame through the default pipeline): the `{DEFAULT_FILTER}` filter's lag behind the unfiltered "
+        "output of the same skeletons, and the jitter of what is sent (per servo the median and p95 of |second "
+        "difference| a frame, median over the servos). MediaPipe's own smoothing lag is the row above's "
+        f"({_cell(w['smoothing_lag']['lag_ms'])} ms, on top of the filter's).",
+        "",
+        "| MediaPipe smoothing | filter q | filter lag ms | jitter, median deg | jitter, p95 deg | |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in w["tradeoff"]:
+        q = "none (unfiltered)" if r["q"] is None else f"{r['q']:g}"
+        note = ""
+        if r["q"] == DEFAULT_Q and r["smoothing"] == "on":
+            note = "default"
+        elif r["q"] == PROFILE_Q and r["smoothing"] == "off":
+            note = "`--latency low`"
+        out.append(f"| {r['smoothing']} | {q} | {_cell(r['lag_ms'])} | {r['median_deg']:.2f} | {r['p95_deg']:.2f} "
+                   f"| {note} |")  # fmt: skip
+    return out
 
 
 def write_results(path: Path, text: str, command: str, machine: str) -> None:
