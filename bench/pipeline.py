@@ -100,17 +100,18 @@ def _keep(kept: list[FrameResult]) -> Callable[[FrameResult, LiveSummary], None]
 
 def worker(repeat: int) -> None:
     """Print, as JSON, the per-frame cost (us) of ``run_live`` for each retargeter with the default filter, as
-    ``telearm live`` runs it (keeping every frame's result): wall-clock, and the thread's CPU time in passes of
-    their own, so that a frame the machine's load preempted shows in the first and not in the second. What
-    ``--against`` runs in each tree (only APIs that main has too), on this tree's copy of the recording."""
+    ``telearm live`` runs it (keeping every frame's result, over all the passes): wall-clock, and the thread's
+    CPU time in passes of their own, so that a frame the machine's load preempted shows in the first and not in
+    the second. What ``--against`` runs in each tree (only APIs that main has too), on this tree's copy of the
+    recording."""
     frames = list(read_skeletons(ROOT / DEMO_RECORDING.relative_to(DEMO_RECORDING.parents[2])))
     pipes = {r: build_pipeline(PipelineSpec(robot=str(ROBOT), retarget=r)) for r in RETARGETERS}
     cost: dict[str, list[float]] = {f"{r} {c}": [] for r in pipes for c in CLOCKS}
+    kept: list[FrameResult] = []  # over every pass, as one long run keeps its frames
     for _ in range(repeat):
         for r, pipe in pipes.items():
             for c, clock in CLOCKS.items():
                 pipe.reset()
-                kept: list[FrameResult] = []
                 summary = run_live(pipe, frames, _Sink(), _keep(kept), clock=clock)
                 cost[f"{r} {c}"].extend(s * 1e6 for s in summary.cost_s)
     print(json.dumps(cost))
