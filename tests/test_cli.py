@@ -199,3 +199,30 @@ def test_session_and_evaluation_subcommands_do_their_job_through_main(
     # With no filter the output is the raw angles: its jitter is the raw jitter, channel by channel.
     j, jr = header.index("jitter_deg"), header.index("jitter_raw_deg")
     assert all(float(r[j]) == float(r[jr]) > 0 for r in rows.values())
+
+
+@pytest.mark.parametrize("latency", ["default", "low"])
+def test_latency_low_reaches_the_controller_without_a_ramp(
+    latency: str, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture
+) -> None:
+    from telearm.links.emulator import EmulatedController
+
+    speeds: list[set[int]] = []  # per move line the controller took (--speed 0: the link drops many), its speeds
+    apply = EmulatedController._apply
+
+    def noting(self: EmulatedController, line):  # type: ignore[no-untyped-def]
+        if line.moves and not line.error:
+            speeds.append({m.speed for m in line.moves})
+        return apply(self, line)
+
+    monkeypatch.setattr(EmulatedController, "_apply", noting)
+    robot = load_robot("robots/telebot.toml")
+    with emulated_controller() as (port, ctl):
+        argv = ["run", "--input", str(DEMO_RECORDING), "--port", port, "--speed", "0", "--quiet"]
+        assert main([*argv, "--latency", latency]) == 0
+        assert not ctl.lines_err
+    capsys.readouterr()
+    *frames, rest = speeds
+    assert len(frames) >= 3 and rest == {round(robot.rest_speed)}  # the rest pose keeps its easing speed
+    moving = set().union(*frames)
+    assert moving == ({0} if latency == "low" else {round(s.speed) for s in robot.servos})

@@ -184,4 +184,3 @@ def test_without_the_ramp_every_line_moves_at_once_within_the_same_limits(retarg
             assert all(m.speed == 0 for m in line.moves)
             moves += len(line.moves)
     assert moves > 0
-
