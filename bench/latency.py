@@ -667,6 +667,19 @@ def _cell(v: Any) -> str:
     return "n/a" if not np.isfinite(v) else f"{v:.1f}"
 
 
+def remaining(rows: list[dict[str, Any]], key: str) -> list[tuple[str, float]]:
+    """The terms of column ``key`` that are not zero, as (term, median ms), largest first."""
+    out = []
+    for r in rows:
+        v = r[key]
+        if v is None:
+            continue
+        m = float(np.nanmedian(v)) if isinstance(v, list) else float(v)
+        if np.isfinite(m) and m > 0.0:
+            out.append((r["term"].split(" (")[0], m))
+    return sorted(out, key=lambda t: -t[1])
+
+
 def _notes(res: dict[str, Any], totals: dict[str, Any]) -> list[str]:
     goal, low = totals["webcam"]["median"], totals["low"]["median"]
     verdict = "met" if goal <= GOAL_MS else "not met"
@@ -677,6 +690,13 @@ def _notes(res: dict[str, Any], totals: dict[str, Any]) -> list[str]:
         f"webcam path: {goal:.1f} ms by default, {verdict}{with_low}."
     ]
     lo, w = res.get("low"), res.get("webcam")
+    if lo:
+        left = remaining(build_rows(res)[0], "low")
+        out.append(
+            "What is left with `--latency low`, largest first (medians, ms): "
+            + ", ".join(f"{t} {m:.1f}" for t, m in left)
+            + ". The pose model is this CPU's floor: no faster model runs here (below)."
+        )
     if lo and w:
         out.append(
             f"What `--latency low` costs (webcam path, servo degrees sent; jitter: per servo the median of "

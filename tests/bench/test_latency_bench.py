@@ -109,3 +109,15 @@ def test_the_low_latency_column_runs_what_the_command_line_runs() -> None:
 
     spec = bench.low_latency_spec()
     assert spec.params == LOW_LATENCY_FILTER_PARAMS and not spec.ramp and spec.robot == str(bench.ROBOT)
+
+
+def test_what_remains_is_the_nonzero_terms_largest_first() -> None:
+    rows = [
+        {"term": "pose model (MediaPipe full)", "low": [30.0, 40.0, 50.0]},
+        {"term": "ramp (robot speed vs speed 0)", "low": 0.0},
+        {"term": "wire (1 Mbaud)", "low": [0.8, 0.9, float("nan")]},
+        {"term": "filter lag", "low": 7.5},
+        {"term": "only the file path", "low": None},
+    ]
+    got = bench.remaining(rows, "low")
+    assert got == [("pose model", 40.0), ("filter lag", 7.5), ("wire", pytest.approx(0.85))]
