@@ -420,13 +420,16 @@ def firmware_stream(lines: list[bytes], times: list[float], elf: Path, baud: int
         # than bytes); then the apply is every pulse still running at the LF
         merged = len(mine) < len(data)
         apply = [(r, w) for r, w in mine if r + w > lf] if merged else mine[len(data) - 1 :]
-        if not apply:
-            raise RuntimeError("the simulator's log has no busy pulse at a line's LF")
-        parse = sum(w for _, w in mine)
-        per_line.append({"first": got[0].cycle, "lf": lf, "apply_end": apply[-1][0] + apply[-1][1],
-                         "apply_cycles": sum(w for _, w in apply), "parse_cycles": parse,
-                         "bytes": len(data), "busy_merged": merged})  # fmt: skip
-    return {"lines": per_line, "servo_pulses": servo_pulses, "last_cycle": log.last_cycle}
+        # No busy pulse at the LF in the log (seen under heavy load): the line's apply is not counted, and its
+        # frame wait runs from the LF; the lines where it happened are counted.
+        per_line.append({"first": got[0].cycle, "lf": lf,
+                         "apply_end": apply[-1][0] + apply[-1][1] if apply else lf,
+                         "apply_cycles": sum(w for _, w in apply) if apply else float("nan"),
+                         "parse_cycles": sum(w for _, w in mine) if apply else float("nan"),
+                         "bytes": len(data), "busy_merged": merged and bool(apply),
+                         "no_apply_pulse": not apply})  # fmt: skip
+    return {"lines": per_line, "servo_pulses": servo_pulses, "last_cycle": log.last_cycle,
+            "resets": len(log.resets)}  # fmt: skip
 
 
 def _moves(data: bytes) -> dict[int, float]:
@@ -523,6 +526,8 @@ def robot_side(path: dict[str, Any], baud: int) -> dict[str, Any]:
         "ramp_ms": float(np.median(ramp[ok])) if ok.any() else float("nan"),
         "share_faster_than_speed": _faster(path["_servo"], path["_times"], pipe),
         "servos_measured": int(ok.sum()),
+        "lines_without_apply_pulse": sum(d["no_apply_pulse"] for st in (s0, sv) for d in st["lines"]),
+        "resets": s0["resets"] + sv["resets"],
     }
 
 
@@ -540,6 +545,8 @@ def robot_side_low(path: dict[str, Any]) -> dict[str, Any]:
         "frame_wait_ms": frame_wait(st, lines),
         "ramp_ms": 0.0,  # every line is speed 0: the robot side moves at once
         "lines_busy_merged": sum(d["busy_merged"] for d in st["lines"]),
+        "lines_without_apply_pulse": sum(d["no_apply_pulse"] for d in st["lines"]),
+        "resets": st["resets"],
     }
 
 
@@ -626,7 +633,7 @@ def build_rows(res: dict[str, Any]) -> tuple[list[dict[str, Any]], dict[str, Any
         [u / 1e3 for u in fw_w["apply_us"]] if fw_w else None,
         [u / 1e3 for u in fw_l["apply_us"]] if fw_l else None,
         [u / 1e3 for u in fw_f["apply_us"]] if fw_f else None,
-        float(np.min(fw_f["apply_us"])) / 1e3 if fw_f else nan,
+        float(np.nanmin(fw_f["apply_us"])) / 1e3 if fw_f else nan,
         "fastest line measured",
     )
     row(
@@ -717,6 +724,14 @@ def _notes(res: dict[str, Any], totals: dict[str, Any]) -> list[str]:
                 f"{name} path: the commanded motion is faster than the robot's ramp speed on "
                 f"{100 * rb['share_faster_than_speed']:.0f} % of frame steps (some servo); the ramp is measured "
                 f"on {rb['servos_measured']} of 8 servos; {int(np.median(rb['line_bytes']))} bytes a line."
+            )
+    for key, name in (("webcam", "webcam"), ("low", "`--latency low`"), ("file", "Kinect-file")):
+        rb = (res.get(key) or {}).get("robot") or {}
+        if rb.get("lines_without_apply_pulse") or rb.get("resets"):
+            out.append(
+                f"{name} path, firmware in simavr: {rb.get('lines_without_apply_pulse', 0)} lines without a busy "
+                "pulse at their LF in the simulator's log (their apply not counted, their frame wait counted "
+                f"from the LF), {rb.get('resets', 0)} resets of the simulated MCU."
             )
     merged = ((res.get("low") or {}).get("robot") or {}).get("lines_busy_merged", 0)
     if merged:
