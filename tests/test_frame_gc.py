@@ -4,6 +4,7 @@ the loop found it."""
 from __future__ import annotations
 
 import gc
+import itertools
 from collections.abc import Iterator
 
 import pytest
@@ -104,3 +105,21 @@ def test_a_program_that_switched_the_collector_off_keeps_it_off() -> None:
         assert not gc.isenabled()
     finally:
         gc.enable()
+
+
+def test_full_collections_grow_apart_as_the_heap_grows(collections) -> None:
+    """A run that keeps what it makes (as a live run keeps its frames): each full collection comes after more
+    frames than the one before, as CPython's own rule spaces them, not at a fixed count."""
+    kept: list[list[int]] = []
+    full_at: list[int] = []
+    with collect_between_frames() as collect:
+        for frame in range(4000):
+            kept.extend([i] for i in range(300))
+            before = len(collections)
+            collect()
+            if any(g == 2 for g, _ in collections[before:]):
+                full_at.append(frame)
+    assert len(full_at) >= 3
+    gaps = [b - a for a, b in itertools.pairwise(full_at)]
+    assert all(b >= a for a, b in itertools.pairwise(gaps)), full_at
+    assert gaps[-1] > gaps[0]
