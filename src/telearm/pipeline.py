@@ -32,7 +32,6 @@ from numpy.typing import NDArray
 
 from telearm.angles import Angles, AngleSequence
 from telearm.filters.base import Filter, JointSmoother
-from telearm.frame_gc import collect_between_frames
 from telearm.protocols import WireProtocol, make_protocol
 from telearm.servo import Robot, ServoMap
 from telearm.servo_command import ServoCommand
@@ -405,34 +404,31 @@ def run_live(
     """Drive ``link`` from ``frames`` until they end or Ctrl-C (or SIGTERM, see :mod:`telearm.shutdown`);
     always finish by sending the rest pose.
 
-    The per-frame cost recorded is from the skeleton's arrival to its bytes being handed to the link. Python's
-    garbage collector runs between frames, not inside one (:mod:`telearm.frame_gc`).
+    The per-frame cost recorded is from the skeleton's arrival to its bytes being handed to the link.
     """
     summary = LiveSummary()
     send: Callable[[bytes], None] = getattr(link, "write_frame", None) or link.write
     try:
-        with collect_between_frames() as collect:
-            for sk in frames:
-                start = clock()
-                result = pipeline.process(sk)
-                if result.data:
-                    send(result.data)
-                    summary.bytes_sent += len(result.data)
-                summary.cost_s.append(clock() - start)
-                summary.frames += 1
-                if math.isnan(summary.first_t):
-                    summary.first_t = result.timestamp
-                summary.last_t = result.timestamp
-                if TRACKING in result.states:
-                    summary.tracked_frames += 1
-                sent = result.servo
-                if np.any(np.isfinite(sent)):
-                    lo = sent if summary.min_servo is None else np.fmin(summary.min_servo, sent)
-                    hi = sent if summary.max_servo is None else np.fmax(summary.max_servo, sent)
-                    summary.min_servo, summary.max_servo = lo, hi
-                if on_frame is not None:
-                    on_frame(result, summary)
-                collect()  # the bytes are out: a collection due now costs no frame its latency
+        for sk in frames:
+            start = clock()
+            result = pipeline.process(sk)
+            if result.data:
+                send(result.data)
+                summary.bytes_sent += len(result.data)
+            summary.cost_s.append(clock() - start)
+            summary.frames += 1
+            if np.isnan(summary.first_t):
+                summary.first_t = result.timestamp
+            summary.last_t = result.timestamp
+            if any(s == TRACKING for s in result.states):
+                summary.tracked_frames += 1
+            sent = result.servo
+            if np.any(np.isfinite(sent)):
+                lo = sent if summary.min_servo is None else np.fmin(summary.min_servo, sent)
+                hi = sent if summary.max_servo is None else np.fmax(summary.max_servo, sent)
+                summary.min_servo, summary.max_servo = lo, hi
+            if on_frame is not None:
+                on_frame(result, summary)
     except KeyboardInterrupt:
         summary.interrupted = True
     finally:
