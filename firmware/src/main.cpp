@@ -88,7 +88,8 @@ void busy_pin_init() {
   else DDRD |= m;
 }
 
-// Bytes were lost: spoil the current line (ERR SYNTAX at its LF) rather than act on part of it.
+// Bytes were lost (a data overrun seen by poll): spoil the current line (ERR SYNTAX at its LF) rather
+// than act on part of it. A full RX ring marks its gap with the same 0 byte itself (uart.cpp).
 void spoil_line() { controller.feed(0, 0); }
 
 // One received byte into the controller, the busy pin high while it is parsed/applied.
@@ -136,7 +137,6 @@ int main() {
     constexpr uint8_t kDrain = 64;
     uint8_t k = 0;
     for (; k < kDrain; ++k) {
-      if (uart::take_overflow()) spoil_line();
       uint8_t c;
       if (!uart::read(&c)) break;
       byte_in(c);

@@ -29,7 +29,6 @@ namespace rx {
 uint8_t buf[256];
 volatile uint8_t head;
 volatile uint8_t tail;
-volatile bool overflow;
 }  // namespace rx
 
 void init() {
@@ -86,7 +85,14 @@ ISR(USART_RX_vect) {
   uint8_t h = rx::head;
   uint8_t next = static_cast<uint8_t>(h + 1);
   if (next == rx::tail) {
-    rx::overflow = true;
+    // Ring full: c is lost. Mark the gap where it is, in the ring itself: the newest byte kept becomes
+    // 0, the controller's spoil input (main.cpp spoil_line), so the line the gap falls in answers ERR
+    // SYNTAX at its own LF instead of its two sides joining into a line the host never sent. Safe
+    // without a lock: the ring is full, so buf[h - 1] is the last byte main will read (it reads at
+    // tail = h + 1) and main cannot be part way through reading it. A gap that goes on rewrites the same
+    // 0; a later gap marks its own newest byte. If that byte was an LF, the line it ended is spoiled
+    // too (one ERR SYNTAX for both): a lost line, never a wrong one.
+    rx::buf[static_cast<uint8_t>(h - 1)] = 0;
     return;
   }
   rx::buf[h] = c;

@@ -8,27 +8,20 @@ namespace uart {
 
 void init();
 
-// The RX ring (uart.cpp), here so that read() and take_overflow() inline into the main loop: at 1 Mbaud a
-// byte is 160 cycles, and a call each costs a tenth of that.
+// The RX ring (uart.cpp), here so that read() inlines into the main loop: at 1 Mbaud a
+// byte is 160 cycles, and a call costs a tenth of that.
 namespace rx {
 extern uint8_t buf[256];
 extern volatile uint8_t head;  // written by the ISR
 extern volatile uint8_t tail;  // written by main
-extern volatile bool overflow;
 }  // namespace rx
 
-// Next received byte, if any.
+// Next received byte, if any. A 0 marks bytes lost to a full ring (uart.cpp): it spoils the line.
 inline bool read(uint8_t* byte) {
   const uint8_t t = rx::tail;
   if (t == rx::head) return false;
   *byte = rx::buf[t];
   rx::tail = static_cast<uint8_t>(t + 1);
-  return true;
-}
-// True (once) if the RX ring overflowed and bytes were lost since the last call.
-inline bool take_overflow() {
-  if (!rx::overflow) return false;
-  rx::overflow = false;
   return true;
 }
 // Polling instead of the RX interrupt: while the main loop has nothing long to do it reads UDR0 itself
