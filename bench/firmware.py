@@ -195,7 +195,7 @@ def measure_sim(elf: Path, baud: int, trials: int) -> dict[str, object]:
 
 def measure_stream(elf: Path, baud: int, lines: int) -> dict[str, object]:
     """`lines` different 8-servo lines written back to back: how many came back OK (a line the RX ring
-    overflowed on comes back ERR SYNTAX, or merges with the next), the bytes' rate into the UART, and the
+    overflowed on comes back ERR SYNTAX), the bytes' rate into the UART, and the
     main loop's busy cycles per byte against the real byte time at `baud` (10 bits)."""
     pins, busy = _config_pins()
     ids = [i for i in range(1, len(pins) + 1)]
