@@ -5,13 +5,18 @@ bytes. simavr paces its UART by the firmware's UDR0 reads, so the overflow comes
 work, whatever the simulator's speed against wall time. The firmware may lose lines then, but it must
 never apply one the host did not send: every speed is 0 and every line's angle set is its own, so a line
 made of two lines' pieces shows as a target set no line had, and a half-applied ramp as a position no
-line had."""
+line had. The RX interrupt's full-ring path runs hundreds of times here: it too keeps interrupts off
+within servo.cpp kMaxBlockCycles (the harness's interrupts-off log)."""
 
 from __future__ import annotations
 
 import threading
 
-from conftest import Firmware, channels
+import serial
+from test_fw_edge_jitter import RESET_PC, TIMER1_COMPA_PC, max_block_cycles
+
+from conftest import FASTEST_ELF, Firmware, channels
+from telearm.links import avr
 
 LINES = 300
 STATUS_EVERY = 6
@@ -61,17 +66,24 @@ def _replies_until_version(fw: Firmware) -> list[str]:
         assert len(replies) < 2 * LINES, replies[-5:]
 
 
-def test_an_overflow_applies_no_line_the_host_did_not_send(fastest_fw: Firmware) -> None:
-    fw = fastest_fw
-    assert fw.command("<V>") == VERSION
-    data = _stream()
-    # written by a thread while this one reads the replies: the pty holds only a few kB each way
-    writer = threading.Thread(target=lambda: fw.port.write(data + SENTINEL))
-    writer.start()
-    try:
-        replies = _replies_until_version(fw)
-    finally:
-        writer.join(timeout=120)
+def test_an_overflow_applies_no_line_the_host_did_not_send(built: None) -> None:
+    limit = max_block_cycles()
+    with avr.avr_session(FASTEST_ELF, baud=1_000_000, irq_off_over=limit // 2) as session:
+        port = serial.Serial(session.pty, 1_000_000, timeout=5)
+        fw = Firmware(session, port)
+        try:
+            assert fw.command("<V>") == VERSION
+            data = _stream()
+            # written by a thread while this one reads the replies: the pty holds only a few kB each way
+            writer = threading.Thread(target=lambda: port.write(data + SENTINEL))
+            writer.start()
+            try:
+                replies = _replies_until_version(fw)
+            finally:
+                writer.join(timeout=120)
+        finally:
+            port.close()
+        log = session.wait_cycle(session.log().last_cycle)
     sent = {_angles(k): k for k in range(LINES)}
     sent[tuple(90.0 for _ in channels())] = -1  # the rest angles: the pins before the first move
 
@@ -90,3 +102,7 @@ def test_an_overflow_applies_no_line_the_host_did_not_send(fastest_fw: Firmware)
     assert set(answers) <= {"OK 8", "ERR SYNTAX"}, sorted(set(answers))
     # the ring did overflow (else this tests nothing): lines were spoiled
     assert "ERR SYNTAX" in answers, f"{len(answers)} answers, all OK: no overflow happened"
+
+    others = [x for x in log.irq_off if x.pc not in (TIMER1_COMPA_PC, RESET_PC)]
+    too_long = [(hex(x.pc), x.cycles, x.cycle) for x in others if x.cycles > limit]
+    assert too_long == [], f"interrupts off over kMaxBlockCycles (pc, cycles, at; avr-objdump -d): {too_long}"
