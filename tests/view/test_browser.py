@@ -90,6 +90,12 @@ def test_the_robot_in_the_page_moves_with_the_commands_sent_during_a_replay(tmp_
         frame = view_frame(page, PATIENCE_S)
         tap = ViewTap(view)
         count = [0]
+        # The replay's clock stops while the page is read, so the replay goes on at its pace afterwards
+        # instead of catching up in a burst that would fill the view's pipe (and drop the next checkpoint).
+        paused = [0.0]
+
+        def clock() -> float:
+            return time.monotonic() - paused[0]
 
         def on_frame(r, _s):
             dropped = view.counts.dropped
@@ -99,12 +105,14 @@ def test_the_robot_in_the_page_moves_with_the_commands_sent_during_a_replay(tmp_
             due = [k for k, v in checkpoints.items() if v is None and k <= count[0]]
             if due and view.counts.dropped == dropped:  # the replay waits here while the page is read
                 checkpoints[due[0]] = r.servo.copy()
+                t0 = time.monotonic()
                 seen[due[0]] = _wait_for_pose(frame, model, r.servo)
                 if due[0] == 170:
                     page.screenshot(path=str(tmp_path / f"view-{robot.stem}.png"))
+                paused[0] += time.monotonic() - t0
             count[0] += 1
 
-        run_live(pipe, tap.frames(replay(seq, speed=4.0)), Sink(), on_frame)
+        run_live(pipe, tap.frames(replay(seq, speed=4.0, clock=clock)), Sink(), on_frame)
         assert view.counts.sent + view.counts.dropped == len(seq) and view.counts.sent >= len(seq) // 2
 
     for k, servo in checkpoints.items():
