@@ -300,3 +300,74 @@ def test_robot_file_is_read_as_utf8(tmp_path: Path) -> None:
 def test_a_robot_without_a_file_is_named_as_such_in_errors() -> None:
     with pytest.raises(RobotFileError, match=r"^<robot>: expected one or more \[\[servo\]\] tables$"):
         parse_robot({})
+
+
+# -- the rules one by one (mutation testing, issue 17) ---------------------------------------------------------
+
+
+def test_an_input_range_away_from_zero_maps_linearly_frame_and_batch() -> None:
+    """map() of [20, 40] onto [30, 150], by hand: 20 -> 30, 25 -> 60, 40 -> 150 (and reversed when inverted)."""
+    robot = parse_robot({"servo": [
+        {"id": 1, "angle": "a", "input_range": [20, 40], "servo_range": [30, 150]},
+        {"id": 2, "angle": "a", "input_range": [20, 40], "servo_range": [30, 150], "invert": True},
+    ]})  # fmt: skip
+    m = ServoMap(robot, ("a",))
+    assert m.robot is robot
+    deg, _ = m.apply(np.array([[20.0], [25.0], [40.0]]))
+    np.testing.assert_allclose(deg, [[30.0, 150.0], [60.0, 120.0], [150.0, 30.0]])
+    for a, want in ((20.0, [30.0, 150.0]), (25.0, [60.0, 120.0]), (40.0, [150.0, 30.0])):
+        out, clamped = m.apply_frame([a])
+        np.testing.assert_allclose(out, want)
+        assert clamped == [False, False]
+
+
+def test_a_value_exactly_on_a_limit_is_not_clamped() -> None:
+    robot = parse_robot({"servo": [{"id": 1, "angle": "a", "limits": [10, 170]}]})
+    m = ServoMap(robot, ("a",))
+    for a, flag in ((10.0, False), (170.0, False), (9.5, True), (170.5, True)):
+        out, clamped = m.apply_frame([a])
+        assert clamped == [flag] and out == [min(max(a, 10.0), 170.0)], a
+        _, c = m.apply(np.array([a]))
+        assert c.tolist() == [flag], a
+
+
+def test_commands_skip_only_the_servos_without_a_finite_target() -> None:
+    robot = parse_robot({"servo": [_servo(id=i, angle=f"a{i}") for i in (1, 2, 3)]})
+    m = ServoMap(robot, ("a1", "a2", "a3"))
+    sent = m.commands_frame([90.0, float("nan"), 45.0], [10.0, 20.0, 30.0], only_finite=True)
+    assert [(c.servo_id, c.angle) for c in sent] == [(1, 90.0), (3, 45.0)]
+    every = m.commands_frame([90.0, float("nan"), 45.0], [10.0, 20.0, 30.0])  # the default: one per servo
+    assert [c.servo_id for c in every] == [1, 2, 3]
+
+
+@pytest.mark.parametrize(
+    ("data", "message"),
+    [
+        ({"servo": [_servo(joint_zero=90)]},
+         "servo #1: ['joint_zero'] need 'joint' (the arm joint this servo drives)"),
+        ({"servo": [_servo(joint_scale=2)]},
+         "servo #1: ['joint_scale'] need 'joint' (the arm joint this servo drives)"),
+        ({"servo": [_servo(joint="elbow")]},
+         "servo #1: 'joint' must name an arm joint (\"right.elbow\"), got 'elbow'"),
+        ({"servo": [_servo(joint="right.elbow", joint_scale=0)]}, "servo #1: 'joint_scale' must not be 0"),
+        ({"servo": [_servo(joint="right.elbow", joint_scale="x")]}, "servo #1: 'joint_scale' must be a number"),
+        ({"servo": [_servo(joint="right.elbow", joint_zero="x")]}, "servo #1: 'joint_zero' must be a number"),
+        ({"servo": [_servo()], "extra": 1}, "top level: unknown keys ['extra']"),
+        ({"robot": {"nmae": "x"}, "servo": [_servo()]}, "[robot]: unknown keys ['nmae' (did you mean 'name'?)]; "
+                                                        "allowed: baud, checksum, model, name, protocol"),
+        ({"defaults": {"colour": 1}, "servo": [_servo()]}, "[defaults]: unknown keys ['colour']"),
+        ({"robot": {"checksum": 1}, "servo": [_servo()]}, "[robot]: 'checksum' must be true or false"),
+        ({"safety": {"rest_speed": 0}, "servo": [_servo()]}, "[safety]: 'rest_speed' must be above 0"),
+        ({"servo": [_servo(pulse_range_us=[1500, 1500])]}, "servo #1: 'pulse_range_us' must satisfy"),
+    ],
+)  # fmt: skip
+def test_robot_file_errors_name_the_key_exactly(data: dict[str, object], message: str) -> None:
+    with pytest.raises(RobotFileError) as e:
+        parse_robot(data, file="robots/x.toml")
+    assert str(e.value).startswith("robots/x.toml: ") and message in str(e.value)
+
+
+def test_small_values_that_are_allowed_load() -> None:
+    robot = parse_robot({"robot": {"baud": 1}, "safety": {"rest_speed": 0.5}, "servo": [_servo()],
+                         "urdf": {"file": "x.urdf"}})  # fmt: skip
+    assert robot.baud == 1 and robot.rest_speed == 0.5 and robot.extra == {"urdf": {"file": "x.urdf"}}
