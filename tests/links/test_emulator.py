@@ -58,6 +58,18 @@ def test_every_controller_vector_over_the_pty() -> None:
                 time.sleep(0.05)  # nothing may arrive for an empty line
                 enough()
             assert got == want, vec["name"]
+            if vec["input"].startswith("<W,") and want == ["OK 0"]:
+                # the vector armed the command watchdog: disarm it, or a loaded machine's slow round trips
+                # through the next vectors let it fire into their replies (its own test is below)
+                link.write(encode_watchdog(0))
+                rest: list[str] = []
+
+                def disarmed(rest: list[str] = rest) -> bool:
+                    rest.extend(r.text for r in link.replies())
+                    return "OK 0" in rest
+
+                assert wait_for(disarmed)
+                assert set(rest) <= {"OK 0", "EVT TIMEOUT"}, rest
 
 
 def test_channels_stay_detached_until_their_first_move() -> None:
