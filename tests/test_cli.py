@@ -25,8 +25,9 @@ def test_demo_runs_end_to_end_and_its_summary_is_sane(tmp_path: Path, capsys: py
     out = tmp_path / "summary.json"
     plot = tmp_path / "angles.png"
     rc = main(
-        ["demo", "--speed", "0", "--quiet", "--controller", "emulator", "--json", str(out), "--plot", str(plot)]
-    )
+        ["demo", "--speed", "20", "--quiet", "--controller", "emulator", "--json", str(out), "--plot", str(plot)]
+    )  # 20x: 0.33 s. At --speed 0 the pipeline can finish every frame before the link's first write, and the
+    # rest pose then replaces the last one (by design), so no frame need be sent.
     assert rc == 0
     printed = capsys.readouterr().out
     header = printed.splitlines()[0]
@@ -34,8 +35,8 @@ def test_demo_runs_end_to_end_and_its_summary_is_sane(tmp_path: Path, capsys: py
     s = json.loads(out.read_text())
     assert s["frames"] == 197 and s["tracked_frames"] == 197
     assert s["bad_frames"] == 0
-    # Every line was accepted, none refused: one OK per frame the link sent (at --speed 0 the pipeline outruns
-    # the link, so it drops all but the newest), plus the watchdog on, the rest pose and the watchdog off.
+    # Every line was accepted, none refused: one OK per frame the link sent (the pipeline may outrun the link,
+    # which then drops all but the newest), plus the watchdog on, the rest pose and the watchdog off.
     link = s["link"]
     assert link["frames_sent"] + link["frames_dropped"] == s["frames"] and link["frames_sent"] > 0
     assert s["replies"].get("OK") == link["frames_sent"] + 3
