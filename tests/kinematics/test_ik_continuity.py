@@ -6,13 +6,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from telearm.formats import read_skeletons
 from telearm.kinematics import Continuity, load_robot_model, solve_path
 from telearm.vectorize.kinematic import KinematicRetargeter
-from telearm.vectorize.paper import body_rotation
 
 ROOT = Path(__file__).resolve().parents[2]
-TAKE = ROOT / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
 RULE = Continuity()
 
 
@@ -30,23 +27,6 @@ def telebot():
 
 def test_the_rule_is_off_by_default():
     assert load_robot_model(ROOT / "robots" / "telebot.toml").arms["right"].solver.continuity is None
-
-
-@pytest.fixture(scope="module")
-def take_segments():
-    """The operator's segments in the body frame, per side (the hands go to the face: out of Telebot's reach)."""
-    seq = read_skeletons(TAKE)
-
-    def joint(name):
-        return seq.positions[:, seq.joint_set.names.index(name)]
-
-    R = body_rotation(joint("ShoulderLeft"), joint("ShoulderRight"), joint("SpineShoulder"), joint("SpineBase"))
-    out = {}
-    for side, cap in (("right", "Right"), ("left", "Left")):
-        e = joint(f"Elbow{cap}")
-        out[side] = (np.einsum("tji,tj->ti", R, e - joint(f"Shoulder{cap}")),
-                     np.einsum("tji,tj->ti", R, joint(f"Wrist{cap}") - e))  # fmt: skip
-    return seq, out
 
 
 def _runs(frames: np.ndarray) -> list[int]:

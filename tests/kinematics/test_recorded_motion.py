@@ -5,12 +5,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from telearm.formats import read_skeletons
 from telearm.kinematics import load_robot_model, solve_path
-from telearm.vectorize.paper import body_rotation
 
 ROOT = Path(__file__).resolve().parents[2]
-TAKE = ROOT / "data" / "keraal" / "G3-Kinect-CTK-P1T1-Unknown-C-0.txt"
 
 
 def _angles(a, b):
@@ -18,19 +15,8 @@ def _angles(a, b):
 
 
 @pytest.fixture(scope="module")
-def segments():
-    seq = read_skeletons(TAKE)
-
-    def joint(name):
-        return seq.positions[:, seq.joint_set.names.index(name)]
-
-    R = body_rotation(joint("ShoulderLeft"), joint("ShoulderRight"), joint("SpineShoulder"), joint("SpineBase"))
-    out = {}
-    for side, cap in (("right", "Right"), ("left", "Left")):
-        e = joint(f"Elbow{cap}")
-        out[side] = (np.einsum("tji,tj->ti", R, e - joint(f"Shoulder{cap}")),
-                     np.einsum("tji,tj->ti", R, joint(f"Wrist{cap}") - e))  # fmt: skip
-    return out
+def segments(take_segments):
+    return take_segments[1]
 
 
 @pytest.mark.parametrize("robot", ["telebot.toml", "poppy_humanoid/poppy.toml"])
