@@ -208,7 +208,7 @@ def test_latency_low_reaches_the_controller_without_a_ramp(
 ) -> None:
     from telearm.links.emulator import EmulatedController
 
-    speeds: list[set[int]] = []  # per move line the controller took (--speed 0: the link drops many), its speeds
+    speeds: list[set[int]] = []  # per move line the controller took (the link drops many), its speeds
     apply = EmulatedController._apply
 
     def noting(self: EmulatedController, line):  # type: ignore[no-untyped-def]
@@ -219,7 +219,8 @@ def test_latency_low_reaches_the_controller_without_a_ramp(
     monkeypatch.setattr(EmulatedController, "_apply", noting)
     robot = load_robot("robots/telebot.toml")
     with emulated_controller() as (port, ctl):
-        argv = ["run", "--input", str(DEMO_RECORDING), "--port", port, "--speed", "0", "--quiet"]
+        # 20x (0.33 s), not --speed 0: as fast as possible the pipeline can finish before the link's first frame
+        argv = ["run", "--input", str(DEMO_RECORDING), "--port", port, "--speed", "20", "--quiet"]
         assert main([*argv, "--latency", latency]) == 0
         assert not ctl.lines_err
     capsys.readouterr()
